@@ -38,7 +38,7 @@ BC_TYPES = ("pressure", "flux")
 HISTORIES = ("constant", "ramp", "table")
 INPUT_TYPES = ("zero", "constant", "table", "file")
 JACOBIANS = ("auto", "exact", "symmetric")
-CONDUCTANCE_AREAS = ("projected", "face")
+CONDUCTANCE_AREAS = ("projected", "face", "orthogonal")
 
 PRESSURE_TYPICAL = (1e-6, 1e10)  # [Pa]
 FLUX_TYPICAL = (1e-20, 1e2)      # [m/s]

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case
+from ipc.case import Case, CaseError
 from ipc.progress import Progress
 from ipc.schedule import Schedule
 
@@ -110,8 +110,7 @@ class FlowSolver:
         self.model = FlowModel(g, status, self.params, settings,
                                series_mode=SERIES_MODES[self.cfg.crack_series],
                                flux_nodes=flux_nodes, flux_area=face_area[flux_nodes],
-                               darcy_area=(g.face_area if self.cfg.conductance_area == "face"
-                                           else g.area))
+                               darcy_area=self._darcy_area())
         self._flux_bc = self._bc_of_node[flux_nodes]
         self._set_elements = {name: g.set_elements(name) for name in g.face_sets}
         # ---- state
@@ -207,6 +206,25 @@ class FlowSolver:
             self.inputs_peer.end_step()
         self.t_mech = t_mech
 
+    def _darcy_area(self) -> np.ndarray:
+        """(n_elements,) area of the Darcy conductance ``kappa_0 area / (mu_f l)`` [m^2].
+
+        ``"projected"``: ``A = |n.e| A_0`` (Eq. 17); ``"face"``: ``A_0``;
+        ``"orthogonal"``: ``A_0 l / d`` (``d`` the circumcentre distance), i.e.
+        the conductance ``kappa_0 A_0 / (mu_f d)``.
+        """
+        g = self.geom
+        kind = self.cfg.conductance_area
+        if kind == "face":
+            return g.face_area
+        if kind == "orthogonal":
+            if g.orthogonal_length is None:
+                raise CaseError(f"{self.case.path}: [flow] conductance_area = \"orthogonal\" "
+                                "needs the mesh's tets (a lattice without them was given); "
+                                "use \"projected\"")
+            return g.face_area * g.length / g.orthogonal_length
+        return g.area
+
     def write_output(self) -> None:
         """Write a frame if the current time is an output time (or on explicit call)."""
         if self.writer is None:
@@ -219,9 +237,9 @@ class FlowSolver:
         self.write_frame()
 
     def write_frame(self) -> None:
+        area = self.geom.area if self.cfg.conductance_area == "projected" else self.geom.face_area
         perm = self.cfg.material.kappa_0 + np.divide(
-            self.kc, self.model.darcy_area, out=np.zeros_like(self.kc),
-            where=self.model.darcy_area > 0)
+            self.kc, area, out=np.zeros_like(self.kc), where=area > 0)
         self.writer.write_frame(self.t_mech, self.t_flow, self.n_steps, self.p, self.flux, perm,
                                 self.boundary_fluxes(), self.mass_balance())
 

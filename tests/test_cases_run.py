@@ -75,10 +75,14 @@ def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
     Checked: the binned pore pressure at t_sim (``profiles.csv`` of the
     ``[post]`` hook, ten radius bins) against Eq. 37 at the bin centres,
     max |p - Eq. 37| / p_i <= 4 %. Measured on this reduced mesh (about 1,800
-    particles, 10,000 flow nodes): 0.99 %, 0.44 % and 1.89 % for seeds 1, 2, 3,
-    the largest in the first bins (the polygonal bore and the lattice's
-    two-point flux, docs/verification/cylinder.md; 1.0-1.7 % on the shipped
-    20-40 mm mesh), so the tolerance is twice the worst seed. A linear (1-D)
+    particles, 10,000 flow nodes) with the case's orthogonal lattice flux:
+    2.42 %, 1.98 % and 2.31 % for seeds 1, 2, 3, in the first bin: the bore's
+    40 boundary faces are chords at an effective radius of 0.0967 m, which
+    alone lowers Eq. 37 there by 1.46 % of p_i (0.64 % on the shipped 20-40 mm
+    mesh, where the worst bin is 0.94 %; docs/verification/cylinder.md). The
+    paper's Eq. 17 flux gives 0.99, 0.44, 1.89 % here: its ~10 % low interior
+    conductance against the boundary layer offsets the polygonal bore. The
+    tolerance is 1.65 times the worst seed. A linear (1-D)
     profile instead of the logarithmic one is 23.5 % off, a flow still in its
     transient or a bore load lost is off by tens of % up to 100 %.
     """

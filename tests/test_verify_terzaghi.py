@@ -8,22 +8,26 @@ as separate processes over real FIFOs, post-processed by ``coupler_cli.post.terz
 
 Tolerances (relative L2 of the binned pressure profile, normalised by p0 in mode 1
 and p* in mode 2; relative error of the top settlement), from what this coarse mesh
-can do and what a wrong coupling would give:
+can do and what a wrong coupling would give. Measured on this seeded mesh with the
+cases' orthogonal lattice flux (``conductance_area = "orthogonal"``), the five
+output times:
 
-- ``P_TOL = 0.06`` at every output time after the first, ``P_TOL_FIRST = 0.08`` at
-  t_sim/16: on this mesh a flow-only run (no mechanics) already misses the
-  analytical diffusion by 2-3% (the FLM's lattice conductivity on ~4 cells across
-  the section), the one-coupling-step Jacobi lag adds ~1% (measured 3.1-3.6% in
-  mode 1, see docs/verification/terzaghi.md). A coupling without the Biot feedback
-  (p0 = 0 in mode 1) is off by ~50% and an unstable coupling by > 100%.
-- ``U_TOL`` on the top settlement: 6% in mode 1 (measured < 4%: the drained LDPM
-  column is 0.5% softer than the continuum, the rest is the pressure error times
-  b/H; neglecting the undrained stiffening, t* L / H instead of t* L / H_u, would be
-  off by 100% at early times). 10% in mode 2 (measured 7.3% at t_sim/16, 1.4% at
-  t_sim): there the top displacement is -(b/H) times the integral of the pressure
-  over the depth, so it carries the relative error of the *mean* pressure, which is
-  ~3x the profile error normalised by p* while p* has reached only the top third of
-  the column; a missing Biot force (b = 0 in the mechanics) would be off by 100%.
+- mode 1: pressure 3.7, 1.9, 1.9, 1.0, 0.1 %; settlement 3.4, 1.1, 0.7, 0.0, 0.4 %;
+- mode 2: pressure 2.1, 0.8, 1.2, 0.8, 0.1 %; settlement 5.5, 4.7, 3.5, 2.1, 1.3 %
+  (with the paper's Eq. 17 flux: pressure <= 3.6 %, settlement up to 7.3 %).
+
+- ``P_TOL = 0.04`` at every output time after the first, ``P_TOL_FIRST = 0.06`` at
+  t_sim/16 (the coupling transient after the load, docs/verification/terzaghi.md):
+  about twice the measured worst. A coupling without the Biot feedback (p0 = 0 in
+  mode 1) is off by ~50 % and an unstable coupling by > 100 %.
+- ``U_TOL`` on the top settlement: 5 % in mode 1 (the drained LDPM column is 0.5 %
+  softer than the continuum, the rest is the pressure error times b/H; neglecting
+  the undrained stiffening, t* L / H instead of t* L / H_u, would be off by 100 % at
+  early times). 8 % in mode 2: there the top displacement is -(b/H) times the
+  integral of the pressure over the depth, so it carries the relative error of the
+  *mean* pressure, ~3x the profile error normalised by p* while p* has reached only
+  the top third of the column; a missing Biot force (b = 0 in the mechanics) would be
+  off by 100 %. The mesh is seeded, so only a code change moves these numbers.
 
 One run per mode, ~20 s each here (most of it the explicit mechanics).
 """
@@ -44,9 +48,9 @@ from coupler_cli.post.results import PROFILE_COLUMNS, read_profiles
 from ipc.case import Case, CaseError
 
 REPO = Path(__file__).resolve().parent.parent
-P_TOL_FIRST = 0.08
-P_TOL = 0.06
-U_TOL = {1: 0.06, 2: 0.10}
+P_TOL_FIRST = 0.06
+P_TOL = 0.04
+U_TOL = {1: 0.05, 2: 0.08}
 
 
 def reduced_case(mode: int) -> str:

@@ -23,6 +23,11 @@ tau = 0.025, 0.05, 0.1, 0.2; the maximum over these times is reported.
   < 4 %); against the series with the lattice's own apparent diffusivity
   ``kappa_app M_b / mu_f`` it falls (measured 1.47e-2, 5.3e-3, 3.9e-3; rate
   in d_min about 1.9 -- asserted: decreasing, < 0.6 % on the finest, rate >= 1).
+* The same LDPM meshes with ``[flow] conductance_area = "orthogonal"`` (the
+  circumcentre-distance two-point flux, exact for linear fields; flow_solver.geometry):
+  against the series with the nominal c the error falls with refinement
+  (measured 1.57e-2, 9.3e-3, 6.5e-3: rate 1.27 in d_min -- asserted: decreasing,
+  < 1 % on the finest, rate >= 1), where Eq. 21's stays at 2-3 %.
 """
 
 from __future__ import annotations
@@ -129,11 +134,19 @@ value = 0.0
     return q["right"] / q_exact
 
 
+D_MINS = (0.02, 0.014, 0.01)
+
+
 @pytest.fixture(scope="module")
-def ldpm_runs():
+def ldpm_meshes():
+    return {d: build_mesh(Case.from_text(prism_mesh_toml(d_min=d))) for d in D_MINS}
+
+
+@pytest.fixture(scope="module")
+def ldpm_runs(ldpm_meshes):
     out = []
-    for d in (0.02, 0.014, 0.01):
-        mesh = build_mesh(Case.from_text(prism_mesh_toml(d_min=d)))
+    for d in D_MINS:
+        mesh = ldpm_meshes[d]
         k_app = apparent_permeability(d, mesh)
         solver, frames = run_recording(
             terzaghi_case(int(round(160 * 0.02 / d)), material_toml(), prism_mesh_toml(d_min=d)),
@@ -159,4 +172,21 @@ def test_ldpm_prism_error_falls_with_refinement(ldpm_runs):
     print(f"LDPM prism, apparent diffusivity: max RMS error {np.round(err, 5)}, rate {rate:.2f}")
     assert np.all(np.diff(err) < 0)
     assert err[-1] < 0.006
+    assert rate >= 1.0
+
+
+def test_ldpm_prism_orthogonal_flux_converges_to_nominal(ldpm_meshes):
+    err = []
+    for d in D_MINS:
+        text = terzaghi_case(int(round(160 * 0.02 / d)),
+                             'conductance_area = "orthogonal"\n' + material_toml(),
+                             prism_mesh_toml(d_min=d))
+        solver, frames = run_recording(text, ldpm_meshes[d])
+        err.append(profile_errors(solver, frames).max())
+    err = np.array(err)
+    rate = fitted_rate(np.array(D_MINS), err)
+    print(f"LDPM prism, orthogonal flux, nominal c: max RMS error {np.round(err, 5)}, "
+          f"rate {rate:.2f}")
+    assert np.all(np.diff(err) < 0)
+    assert err[-1] < 0.01
     assert rate >= 1.0

@@ -618,6 +618,9 @@ class Deck:
     surface_pressure_amplitude: str | None
     #: our name of the node set carrying the S3R skin (the loaded surface), or None
     loaded_set: str | None
+    #: (m, 3) 0-based node ids of the S3R skin triangles (the ``*Dsload`` surface),
+    #: (0, 3) when the deck has no skin
+    skin_triangles: np.ndarray
     #: skin (S3R) elastic modulus [Pa] and Poisson's ratio of the *Material, name=Skin
     skin_elastic: tuple[float, float] | None
     #: mechanical *Boundary lines, one per dof: (our set name, dof, dof), dofs in
@@ -750,10 +753,12 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
             node_sets[name] = np.union1d(s_, on)
             surfaces[name] = desc
     loaded = None
+    skin_tri = np.zeros((0, 3), dtype=np.int64)
     skin = [b for b in blocks if b.name == "element" and b.options.get("type", "").upper() == "S3R"]
     if skin:
         _, tri = parse_elements(path, skin[0], 3)
-        skin_nodes = np.unique(tri) - 1
+        skin_tri = tri.astype(np.int64) - 1
+        skin_nodes = np.unique(skin_tri)
         for name, s in node_sets.items():
             if np.isin(skin_nodes, s).all():
                 loaded = name
@@ -818,7 +823,8 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
         set_names=set_names, material=material,
         raw_parameters={k: v for k, (v, _) in raw.items()}, dt=dt, t_sim=t_sim,
         amplitude=_amplitude(path, blocks), surface_pressure=pressure,
-        surface_pressure_amplitude=amp_name, loaded_set=loaded, skin_elastic=skin_el,
+        surface_pressure_amplitude=amp_name, loaded_set=loaded, skin_triangles=skin_tri,
+        skin_elastic=skin_el,
         fixed_dofs=fixed, exchange_times=exch, flow=flow,
         n_aggregates=int((pd.diameter > 0).sum()),
         files={k: str(v) for k, v in files.items()},
@@ -1180,7 +1186,10 @@ def case_dict(deck: Deck, mesh_path: str | None = None) -> dict:
         doc["mech"]["#"] = "the deck has no *Boundary: add [[mech.bc]] entries"
     if deck.loaded_set is not None:
         load = {"set": deck.loaded_set, "kind": "pressure", "value": deck.surface_pressure,
-                "#": "the deck's *Dsload on its S3R skin, applied to the face set directly"}
+                "#": "the deck's *Dsload on its S3R skin, applied to the face set directly "
+                     "(on the paper's decks the skin's triangles are the set's, so the nodal "
+                     "forces are the same; the skin's shell stiffness is not modelled: "
+                     "docs/interop.md)"}
         if deck.amplitude is not None:
             load.update(history="table", times=[float(x) for x in deck.amplitude[:, 0]],
                         values=[float(x) for x in deck.amplitude[:, 1]])

@@ -56,9 +56,10 @@ def test_demo_runs_coupled_in_under_a_minute(demo):
 
 def test_demo_consolidates_like_terzaghi(demo):
     """Pore pressures at the tet points vs Terzaghi mode 1 with the case's ramp:
-    RMS/p0 <= 0.06 from t = 0.3 s on (measured <= 0.031) and <= 0.10 at 0.1 and
-    0.2 s (measured 0.052, 0.054: the coupling lag during the ramp); the base
-    (depth > 3/4 L) below 0.1 p0 at t = 1 s (measured 0.068; a column that did
+    RMS/p0 <= 0.06 from t = 0.3 s on (measured <= 0.022 with the case's
+    orthogonal flux, 0.031 with the paper's Eq. 17) and <= 0.10 at 0.1 and 0.2 s
+    (measured 0.055, 0.063: the coupling lag during the ramp); the base
+    (depth > 3/4 L) below 0.1 p0 at t = 1 s (measured 0.061; a column that did
     not drain would keep ~p0); top settlement within 4 % of the analytical from
     t = 0.2 s on (measured <= 2.5 %). The tolerances cover a coarse mesh (about
     seven particles over the height) and 20 coupling steps."""

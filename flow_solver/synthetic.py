@@ -121,7 +121,10 @@ def structured_lattice(nx: int, ny: int, nz: int, h: float, with_facets: bool = 
         face_area=area, face_normal=direction.copy(), direction=direction, length=length,
         area=area, half_length=half, volume=volume, facets=facets, facet_length=flen,
     )
-    geom = FlowGeometry.from_lattice(lat, n_cells, facet_area, face_sets)
+    # cell centres are the cells' circumcentres and every element is normal to its
+    # face, so the circumcentre distance of conductance_area = "orthogonal" is l
+    geom = FlowGeometry.from_lattice(lat, n_cells, facet_area, face_sets,
+                                     orthogonal_length=length.copy())
     return StructuredLattice(geom, shape, h, facet_cell, facet_plane)
 
 

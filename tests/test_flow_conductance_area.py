@@ -28,6 +28,7 @@ from reference.flow_reference import TABLE1, material_toml, prism_mesh_toml, run
 
 from flow_solver.case import validate_case
 from flow_solver.geometry import ORTHOGONAL_FLOOR, circumcentres, orthogonal_lengths
+from flow_solver.synthetic import structured_lattice
 from ipc.case import Case, CaseError
 from mesh_gen.build import build_mesh
 
@@ -161,3 +162,26 @@ def test_orthogonal_conducts_kappa_0(long_mesh):
     print(f"prism 0.1 x 0.1 x 0.5 m: orthogonal {r_orth:.4f}, projected {r_proj:.4f}")
     assert r_orth == pytest.approx(1.0, abs=0.005)
     assert r_proj == pytest.approx(0.904, abs=0.01)
+
+
+def test_structured_lattice_all_three_agree():
+    """On a structured lattice every element is normal to its face (n.e = 1,
+    circumcentre distance = l): the three conductances are one, the steady
+    pressures agree to round-off (rtol 1e-12)."""
+    lat = structured_lattice(1, 1, 5, 0.1)
+    text = case_text("{key}", "")
+    p = {k: run_flow(text.replace("{key}", f'conductance_area = "{k}"'), lat.geometry).p
+         for k in ("projected", "face", "orthogonal")}
+    np.testing.assert_allclose(p["orthogonal"], p["projected"], rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(p["face"], p["projected"], rtol=1e-12, atol=1e-6)
+    assert 0.1 * P_STAR < p["projected"][2] < 0.9 * P_STAR  # a real gradient, not a constant
+
+
+def test_orthogonal_without_tets_is_a_case_error():
+    """A lattice given without its tets has no circumcentres: a clear error naming
+    the key, before any step."""
+    import dataclasses
+    lat = structured_lattice(1, 1, 5, 0.1)
+    geom = dataclasses.replace(lat.geometry, orthogonal_length=None)
+    with pytest.raises(CaseError, match="conductance_area"):
+        run_flow(case_text('conductance_area = "orthogonal"', ""), geom)

@@ -160,6 +160,7 @@ volume_fraction = 0.56
 t_sim = {t_sim}
 n_sync = {n}
 [flow]
+conductance_area = "{area}"
 [flow.material]
 rho_f = 1000.0
 mu_f = 8.9e-4
@@ -177,20 +178,24 @@ value = 1.0e6
 """
 
 
-def ldpm(d_min: float, solvers: list[str], n_steps: int = 5) -> dict:
-    """Seconds per Terzaghi step on an LDPM prism, per solver; apparent permeability."""
+def ldpm(d_min: float, solvers: list[str], n_steps: int = 5, area: str = "projected") -> dict:
+    """Seconds per Terzaghi step on an LDPM prism, per solver; apparent permeability.
+
+    ``area``: the case's ``[flow] conductance_area`` (docs/case-flow.md)."""
     from ipc.runner import run_standalone
     from ipc.schedule import Schedule
     from mesh_gen.build import build_mesh
 
     def solver_for(linear, t_sim, n, K_f="2.15e9", extra=""):
         case = Case.from_text(LDPM_CASE.format(d=d_min, d2=2 * d_min, t_sim=t_sim, n=n,
-                                               K_f=K_f, linear=linear, extra=extra))
+                                               K_f=K_f, linear=linear, extra=extra, area=area))
         return FlowSolver(case, mesh, None), Schedule.from_case(case)
 
     mesh = build_mesh(Case.from_text(LDPM_CASE.format(d=d_min, d2=2 * d_min, t_sim=1, n=1,
-                                                      K_f=1, linear="auto", extra="")))
-    out = {"d_min": d_min, "tets": mesh.tets.n, "nodes": mesh.flow.n_nodes}
+                                                      K_f=1, linear="auto", extra="",
+                                                      area=area)))
+    out = {"d_min": d_min, "conductance_area": area, "tets": mesh.tets.n,
+           "nodes": mesh.flow.n_nodes}
     right = '[[flow.bc]]\nset = "right"\ntype = "pressure"\nvalue = 0.0\n'
     s, sch = solver_for("auto", 1e15, 1, K_f="inf", extra=right)
     run_standalone(s, sch)
@@ -215,6 +220,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--ldpm-dmin", type=float, default=0.007,
                     help="d_min [m] of the LDPM prism of the second table (0: skip)")
+    ap.add_argument("--ldpm-areas", default="projected,orthogonal",
+                    help="[flow] conductance_area values of the LDPM table")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     solvers = [s for s in args.solvers.split(",") if s]
@@ -235,17 +242,18 @@ def main() -> None:
                            for c in cols), flush=True)
         auto = linalg.resolve_backend("auto", n ** 3)
         print(f"  auto at {n ** 3} unknowns -> {auto}")
-    lrow = None
-    if args.ldpm_dmin > 0:
-        lrow = ldpm(args.ldpm_dmin, solvers)
-        print(f"LDPM prism d_min = {lrow['d_min']} m: {lrow['tets']} tets, "
-              f"{lrow['nodes']} flow nodes, apparent permeability "
+    lrows = []
+    for area in (a for a in args.ldpm_areas.split(",") if a and args.ldpm_dmin > 0):
+        lrow = ldpm(args.ldpm_dmin, solvers, area=area)
+        lrows.append(lrow)
+        print(f"LDPM prism d_min = {lrow['d_min']} m, conductance_area = {area!r}: "
+              f"{lrow['tets']} tets, {lrow['nodes']} flow nodes, apparent permeability "
               f"{lrow['kappa_app']:.4f} kappa_0")
         for s in solvers:
             r = lrow[s]
             print(f"  {s:>10s}: {r['step']:.4f} s/step, {r['newton']:.1f} Newton/step, "
                   f"{r['cg_iterations_per_solve']:.0f} CG it/solve, {r['setups']} set-ups")
-    print(json.dumps({"benchmark": "flow_step", "h": H, "dt": DT, "rows": rows, "ldpm": lrow,
+    print(json.dumps({"benchmark": "flow_step", "h": H, "dt": DT, "rows": rows, "ldpm": lrows,
                       "auto": {str(n ** 3): linalg.resolve_backend("auto", n ** 3)
                                for n in sizes}}))
 

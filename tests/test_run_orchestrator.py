@@ -158,7 +158,10 @@ def test_handshake_mismatch_exit_code(tmp_path):
     out = tmp_path / "out"
     rc, text = run(case, out)
     assert rc == EXIT_HANDSHAKE, text
-    assert "mesh_fingerprint: mech has 'fake-mesh-1', flow has 'another-mesh'" in text
+    # both sides see the mismatch and exit 4; the one that ends first is reported,
+    # in its own words (seen both ways when the machine is loaded)
+    assert ("mesh_fingerprint: mech has 'fake-mesh-1', flow has 'another-mesh'" in text
+            or "mesh_fingerprint: flow has 'another-mesh', mech has 'fake-mesh-1'" in text), text
     assert_clean(summary(out))
 
 

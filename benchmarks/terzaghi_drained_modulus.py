@@ -18,6 +18,7 @@ LDPM's elastic calibration taken out (docs/verification/terzaghi.md, deck mesh).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -27,7 +28,8 @@ sys.path[:] = [q for q in sys.path if Path(q or ".").resolve() != Path(__file__)
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from coupler_cli import tomlwrite  # noqa: E402
-from coupler_cli.analytical import PoroelasticConstants, terzaghi_settlement  # noqa: E402
+from coupler_cli.analytical import terzaghi_settlement  # noqa: E402
+from coupler_cli.post.terzaghi import Setup, read_setup  # noqa: E402
 from ipc.case import Case  # noqa: E402
 from mech_solver.solver import MechSolver  # noqa: E402
 from mesh_gen.cache import mesh_for_case  # noqa: E402
@@ -35,14 +37,13 @@ from mesh_gen.cache import mesh_for_case  # noqa: E402
 T_STATIC = 4.0e-3  # [s, mech time]: the load ramp (1 ms) + ~3 settling times of the damping
 
 
-def _constants(data: dict, E0: float) -> PoroelasticConstants:
-    m, f = data["mech"]["material"], data["flow"]["material"]
-    return PoroelasticConstants.from_ldpm(E0=E0, alpha=m["alpha"], b=f["b"], M_b=f["M_b"],
-                                          kappa_0=f["kappa_0"], mu_f=f["mu_f"])
-
-
-def drained_factor(path: str) -> tuple[float, dict]:
-    data = copy.deepcopy(Case.load(path).data)
+def drained_factor(path: str) -> tuple[float, Setup]:
+    """(f, the case's Terzaghi set-up as the post-processor reads it)."""
+    full = Case.load(path)
+    setup = read_setup(full)
+    if setup.mode != 1:
+        raise SystemExit(f"{path}: [post] mode = {setup.mode}; this needs a mode-1 case")
+    data = copy.deepcopy(full.data)
     data.pop("sweep", None)
     data.pop("post", None)
     data.setdefault("case", {})["mode"] = "mech"
@@ -51,11 +52,8 @@ def drained_factor(path: str) -> tuple[float, dict]:
     data["coupling"].pop("output_times", None)
     case = Case.from_text(tomlwrite.dumps(data), path)
     mesh, _ = mesh_for_case(case)
-    loads = data["mech"]["load"]
-    loads = [loads] if isinstance(loads, dict) else loads
-    load = next(ld for ld in loads if ld["set"] == "top")
-    t_star = float(load["value"])
-    top = mesh.node_sets["top"]
+    t_star = setup.load
+    top = mesh.node_sets[setup.top]
     x = mesh.particles.coords
     L = float(x[:, 2].max() - x[:, 2].min())
     s = MechSolver(case, mesh)
@@ -64,23 +62,23 @@ def drained_factor(path: str) -> tuple[float, dict]:
     for t in (0.75 * T_STATIC, T_STATIC):
         s.advance_to(t)
         u.append(-float(s.state.u[top, 2].mean()))
-    H = _constants(data, data["mech"]["material"]["E0"]).oedometric_modulus
+    H = setup.constants.oedometric_modulus
     f = u[-1] / (t_star * L / H)
     print(f"{path}: mechanics alone, drained settlement {u[-1] * 1e6:.3f} um "
           f"(change over the last ms {abs(u[1] / u[0] - 1):.1e}), t* L / H = "
           f"{t_star * L / H * 1e6:.3f} um: f = {f:.4f}")
-    return f, data
+    return f, setup
 
 
-def against_run(run_dir: str, f: float, data: dict) -> None:
+def against_run(run_dir: str, f: float, setup: Setup) -> None:
     e = json.loads((Path(run_dir) / "errors.json").read_text())
-    E0 = data["mech"]["material"]["E0"]
-    for label, c in (("E0 (Table 1)", _constants(data, E0)),
-                     (f"E0 / {f:.4f} (measured)", _constants(data, E0 / f))):
+    c0 = setup.constants  # E(E0, alpha) scales with E0 at fixed nu(alpha)
+    for label, c in (("E0 (Table 1)", c0),
+                     (f"E0 / {f:.4f} (measured)", dataclasses.replace(c0, E=c0.E / f))):
         errs = []
         for t in e["times"]:
-            ref = float(terzaghi_settlement(t["time_s"], c, mode=1, load=e["load_Pa"],
-                                            L=e["L_m"], rise_time=e["rise_time_s"]))
+            ref = float(terzaghi_settlement(t["time_s"], c, mode=1, load=setup.load,
+                                            L=e["L_m"], rise_time=setup.rise_time))
             errs.append(100.0 * (t["settlement_m"] / ref - 1.0))
         print(f"{run_dir}: settlement error vs the reference with {label}: "
               + ", ".join(f"{x:+.2f}" for x in errs) + " % at t/t_sim = "
@@ -88,7 +86,7 @@ def against_run(run_dir: str, f: float, data: dict) -> None:
 
 
 if __name__ == "__main__":
-    f, data = drained_factor(sys.argv[1])
+    f, setup = drained_factor(sys.argv[1])
     if len(sys.argv) > 2:
-        against_run(sys.argv[2], f, data)
+        against_run(sys.argv[2], f, setup)
     print(json.dumps({"drained_softening": f}))

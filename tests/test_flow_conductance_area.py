@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference.flow_reference import TABLE1, material_toml, prism_mesh_toml, run_flow
+from reference.flow_reference import TABLE1, material_toml, pressure_bcs, prism_mesh_toml, run_flow
 
 from flow_solver.case import validate_case
 from flow_solver.geometry import ORTHOGONAL_FLOOR, circumcentres, orthogonal_lengths
@@ -45,14 +45,7 @@ t_sim = 1e15
 [flow]
 {key}
 {material_toml(K_f=float("inf"))}
-[[flow.bc]]
-set = "bottom"
-type = "pressure"
-value = {P_STAR}
-[[flow.bc]]
-set = "top"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"bottom": P_STAR, "top": 0.0})}
 """
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference.flow_reference import material_toml, run_flow
+from reference.flow_reference import material_toml, pressure_bcs, run_flow
 
 from flow_solver.synthetic import crack_plane_facets, structured_lattice
 
@@ -41,14 +41,7 @@ def case_text(mechanics: str) -> str:
 t_sim = 1e15
 [flow]
 {material_toml(K_f=float("inf"), kappa_0=KAPPA0, mu_f=MU)}
-[[flow.bc]]
-set = "left"
-type = "pressure"
-value = {DP}
-[[flow.bc]]
-set = "right"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"left": DP, "right": 0.0})}
 [flow.mechanics.crack_opening_normal]
 {mechanics}
 """

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference.flow_reference import TABLE1, material_toml, run_flow
+from reference.flow_reference import TABLE1, material_toml, pressure_bcs, run_flow
 
 from coupler_cli.analytical import bin_profile, hollow_cylinder_pressure
 from ipc.case import Case
@@ -49,14 +49,7 @@ CASE = MESH + f"""
 t_sim = 1e15
 [flow]
 {material_toml()}
-[[flow.bc]]
-set = "inner"
-type = "pressure"
-value = {P_I}
-[[flow.bc]]
-set = "outer"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"inner": P_I, "outer": 0.0})}
 """
 
 

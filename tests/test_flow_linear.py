@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference.flow_reference import material_toml, run_flow
+from reference.flow_reference import material_toml, pressure_bcs, run_flow
 
 from flow_solver import linalg
 from flow_solver.synthetic import crack_plane_facets, structured_lattice
@@ -37,14 +37,7 @@ n_sync = 6
 {material_toml(K_f=K_f, kappa_0=1e-18)}
 [flow.solver]
 linear = "{linear}"
-[[flow.bc]]
-set = "left"
-type = "pressure"
-value = {P_STAR}
-[[flow.bc]]
-set = "right"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"left": P_STAR, "right": 0.0})}
 {cracks}
 """
 

@@ -20,7 +20,7 @@ Newton tolerances are tightened (rtol 1e-15) so the history runs to round-off.
 from __future__ import annotations
 
 import numpy as np
-from reference.flow_reference import material_toml, run_flow
+from reference.flow_reference import material_toml, pressure_bcs, run_flow
 
 from flow_solver.synthetic import structured_lattice
 
@@ -38,14 +38,7 @@ jacobian = "{jacobian}"
 newton_rtol = 1e-15
 newton_ptol = 1e-16
 newton_max_iter = 40
-[[flow.bc]]
-set = "left"
-type = "pressure"
-value = 5.0e6
-[[flow.bc]]
-set = "right"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"left": 5.0e6, "right": 0.0})}
 """
     solver = run_flow(text, lat.geometry)
     assert solver.last_newton.converged

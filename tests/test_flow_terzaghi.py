@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from reference.flow_reference import TABLE1, material_toml, prism_mesh_toml, run_flow
+from reference.flow_reference import TABLE1, material_toml, pressure_bcs, prism_mesh_toml, run_flow
 
 from coupler_cli.analytical import terzaghi_F1
 from flow_solver.synthetic import structured_lattice
@@ -118,14 +118,7 @@ def apparent_permeability(d_min: float, mesh) -> float:
 t_sim = 1e15
 [flow]
 {material_toml(K_f=float("inf"))}
-[[flow.bc]]
-set = "left"
-type = "pressure"
-value = {P_STAR}
-[[flow.bc]]
-set = "right"
-type = "pressure"
-value = 0.0
+{pressure_bcs({"left": P_STAR, "right": 0.0})}
 """
     solver = run_flow(text, mesh)
     q = solver.boundary_fluxes()

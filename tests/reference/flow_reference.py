@@ -104,6 +104,12 @@ def material_toml(**over) -> str:
         f"{k} = {'inf' if v == float('inf') else repr(float(v))}\n" for k, v in mat.items())
 
 
+def pressure_bcs(values: dict) -> str:
+    """``[[flow.bc]]`` tables of constant Dirichlet pressures, ``{set name: p [Pa]}``."""
+    return "".join(f'[[flow.bc]]\nset = "{name}"\ntype = "pressure"\nvalue = {float(v)!r}\n'
+                   for name, v in values.items())
+
+
 def prism_mesh_toml(size=(0.5, 0.1, 0.1), d_min=0.01, seed=1) -> str:
     """``[mesh]`` of a prism with aggregates d_min..2 d_min (Fuller 0.5, v_a 0.56)."""
     return (f"[mesh]\ngeometry = \"prism\"\nseed = {seed}\nsize = {list(size)}\n"

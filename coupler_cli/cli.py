@@ -52,6 +52,7 @@ from ipc.channel import make_fifo_dir, remove_fifo_dir
 from ipc.errors import (
     EXIT_CASE,
     EXIT_CHILD_FAILED,
+    EXIT_FAILED,
     EXIT_INTERRUPT,
     EXIT_LOST_PEER,
     EXIT_NAMES,
@@ -503,16 +504,13 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
     }
     fifo_dir: Path | None = None
     children: list[Child] = []
-    code = EXIT_OK
+    # not "ok" until the watch says so: any way out before it is a failure in the summary
+    code = EXIT_FAILED
     try:
         (out / "case.toml").write_text(case.text or tomlwrite.dumps(case.data))
         clean_stale_fifo_dirs()
         _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}")
-        try:
-            mesh_path, mesh_hash, counts = _mesh(case, out)
-        except CaseError as exc:
-            _say(f"error: {exc}")
-            return EXIT_CASE
+        mesh_path, mesh_hash, counts = _mesh(case, out)
         summary.update(mesh_path=str(mesh_path) if mesh_path else None, mesh_hash=mesh_hash,
                        counts=counts)
         if mesh_path:
@@ -538,7 +536,21 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
                     cmd += ["--coupled", str(fifo_dir)]
                 children.append(Child(role, cmd, env, out / f"{role}.log"))
             code = _watch(children, plan, intr, display_stream)
+    except CaseError as exc:  # found while meshing
+        code, summary["error"] = EXIT_CASE, str(exc)
+    except MemoryError:
+        summary["error"] = ("out of memory before the solvers started (while meshing); lower "
+                            "[mesh] size or raise [mesh.aggregates] d_min")
+    except OSError as exc:  # a full disk, a folder we may not write
+        summary["error"] = f"{exc.strerror or exc} ({exc.filename or out})"
+    except KeyboardInterrupt:
+        code, summary["error"] = EXIT_INTERRUPT, "interrupted before the solvers started"
+    except BaseException as exc:  # a bug: the summary says so, the traceback follows
+        summary["error"] = f"{type(exc).__name__}: {exc}"
+        raise
     finally:
+        if summary.get("error"):
+            _say(f"error: {summary['error']}")
         for c in children:
             c.close()
         if fifo_dir is not None:

@@ -124,7 +124,6 @@ def validate(case: Case, modules: dict) -> Plan:
     notes = []
     if case.has("sweep"):
         sweep_variants(case)  # checks the keys exist
-    _post.validate(case)
     # mesh
     if case.has("mesh"):
         fn = None
@@ -140,6 +139,9 @@ def validate(case: Case, modules: dict) -> Plan:
         else:
             fn(case)
     roles = ROLES if mode == "two-way" else (mode,)
+    if not case.has("mesh") and any(modules[r] == DEFAULT_MODULES[r] for r in roles):
+        raise CaseError(f"{case.path}: missing section [mesh]; the solvers need a mesh: add "
+                        "[mesh] (geometry = ... or deck = ...; see docs/case-mesh.md)")
     for role in ROLES:
         if role not in roles and not case.has(role):
             continue
@@ -148,6 +150,7 @@ def validate(case: Case, modules: dict) -> Plan:
             notes.append(f"{modules[role]} has no validate_case: [{role}] not validated before start")
         else:
             fn(case)
+    _post.validate(case)  # after the sections it reads were checked by their owners
     if mode == "two-way" and case.has("mech.material.b") and case.has("flow.material.b"):
         bm, bf = case.data["mech"]["material"]["b"], case.data["flow"]["material"]["b"]
         if bm != bf:

@@ -34,6 +34,12 @@ DECKS_ENV = "MLDPM_DECKS"
 #: bump when a change of the deck importer changes the mesh made from the same deck
 DECK_IMPORTER_VERSION = 3
 AGGREGATE_TYPICAL = (1e-5, 0.5)  # [m]
+#: bytes of mesh arrays per node (aggregates + boundary nodes), measured: 13.9 kB on the
+#: demo column (223 nodes), 16.7 kB on terzaghi_mode1 (1183), 19.2 kB on a 7915-node prism
+MESH_BYTES_PER_NODE = 19e3
+#: peak memory of building a mesh over its arrays: 658 MB RSS for 152 MB of arrays on the
+#: 7915-node prism, less the ~200 MB interpreter; each solver then holds its own copy
+RUN_MEMORY_FACTOR = 3.0
 
 
 @dataclass(frozen=True)
@@ -160,7 +166,7 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
         raise sec.error("geometry", f"missing; give geometry = one of {', '.join(map(repr, GEOMETRIES))} "
                         "to generate a mesh, or deck = \"<folder>/<deck>.inp\" to import one")
     geometry = sec.get_str("geometry", choices=GEOMETRIES)
-    seed = sec.get_int("seed", min=0)
+    seed = sec.get_int("seed", min=0, max=2**63 - 1)
     if geometry == "prism":
         size = sec.get_list("size", length=3)
         dims = []
@@ -221,7 +227,7 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
             mix["concrete_density"] = c * (1.0 + w_c + a_c)
         frac_key, frac_sec = "c", m
     else:
-        v_a = agg.get_float("volume_fraction", min_exclusive=0.0, max=1.0)
+        v_a = agg.get_float("volume_fraction", min_exclusive=0.0, max_exclusive=1.0)
         frac_key, frac_sec = "volume_fraction", agg
     v_a0 = sieve.simulated_fraction(v_a, d_min, d_max, n_F)
     if delta**3 * v_a0 > MAX_PACKABLE_FRACTION:
@@ -242,9 +248,43 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
     if d_max * delta + 2.0 * offset >= smallest:
         raise agg.error("d_max", f"{d_max:g} m (with the surface offset {offset:g} m) does not "
                         f"fit in the specimen's smallest dimension {smallest:g} m")
-    return MeshParams(geometry=geometry, seed=seed, dims=dims, d_min=d_min, d_max=d_max, n_F=n_F,
+    params = MeshParams(geometry=geometry, seed=seed, dims=dims, d_min=d_min, d_max=d_max, n_F=n_F,
                       volume_fraction=v_a, simulated_fraction=v_a0, min_distance_factor=delta,
                       surface_offset=offset, boundary_spacing=spacing, mix=mix)
+    _check_memory(sec, params)
+    return params
+
+
+def estimated_nodes(params: MeshParams) -> float:
+    """About how many nodes the mesh will have: aggregates (the volume to place over
+    the mean particle volume) plus boundary nodes (the bounding box's surface over
+    ``boundary_spacing^2``): 209, 1173, 7992 for the 223, 1183, 7915 nodes measured."""
+    domain = params.domain
+    n_agg = params.simulated_fraction * domain.volume / sieve.mean_particle_volume(
+        params.d_min, params.d_max, params.n_F)
+    lo, hi = domain.bbox
+    a, b, c = (float(x) for x in hi - lo)
+    return n_agg + 2.0 * (a * b + b * c + a * c) / params.boundary_spacing**2
+
+
+def machine_memory() -> int:
+    """Physical memory of this machine [bytes] (0 if unknown)."""
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def _check_memory(sec, params: MeshParams) -> None:
+    """Refuse, before any allocation, a mesh that cannot fit in this machine's memory."""
+    nodes = estimated_nodes(params)
+    need = nodes * MESH_BYTES_PER_NODE * RUN_MEMORY_FACTOR
+    have = machine_memory()
+    if have and need > have:
+        key = "size" if params.geometry == "prism" else "thickness"
+        raise sec.error(key, f"this mesh would have about {nodes:.3g} nodes and need about "
+                        f"{need / 1e9:.3g} GB of memory; the machine has {have / 1e9:.3g} GB: "
+                        "shrink the specimen (lengths are in m) or raise [mesh.aggregates] d_min")
 
 
 def validate_case(case: Case) -> MeshParams | DeckMeshParams:

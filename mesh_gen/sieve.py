@@ -58,6 +58,15 @@ def simulated_fraction(v_a: float, d_0: float, d_a: float, n_F: float) -> float:
     return float((1.0 - fuller_passing(d_0, d_a, n_F)) * v_a)
 
 
+def mean_particle_volume(d_0: float, d_a: float, n_F: float) -> float:
+    """Mean volume pi/6 E[d^3] of a particle of the number distribution [m^3]."""
+    q = 3.0 - n_F
+    k = q * d_0**q / (1.0 - (d_0 / d_a) ** q)
+    mean_d3 = k * (d_a ** (3.0 - q) - d_0 ** (3.0 - q)) / (3.0 - q) if q != 3.0 else \
+        k * np.log(d_a / d_0)
+    return float(np.pi / 6.0 * mean_d3)
+
+
 def sample_diameters(rng: np.random.Generator, volume: float, d_0: float, d_a: float,
                      n_F: float) -> np.ndarray:
     """Draw diameters [m] until their total volume would exceed ``volume`` [m^3].
@@ -65,12 +74,7 @@ def sample_diameters(rng: np.random.Generator, volume: float, d_0: float, d_a: f
     Sizes follow the number distribution by inverse CDF; the draw that would
     overshoot is discarded (Cusatis 2011). Returned sorted largest first.
     """
-    q = 3.0 - n_F
-    # mean particle volume, to size the batch
-    k = q * d_0**q / (1.0 - (d_0 / d_a) ** q)
-    mean_d3 = k * (d_a ** (3.0 - q) - d_0 ** (3.0 - q)) / (3.0 - q) if q != 3.0 else \
-        k * np.log(d_a / d_0)
-    mean_v = np.pi / 6.0 * mean_d3
+    mean_v = mean_particle_volume(d_0, d_a, n_F)  # to size the batch
     out = []
     total = 0.0
     while True:

@@ -40,7 +40,7 @@ BAD = [
     ("unknown key", dict(extra="sed = 3"), r"\[mesh\] sed: unknown key; did you mean 'seed'"),
     ("unknown aggregate key", dict(agg_extra="nF = 0.5"), r"\[mesh.aggregates\] nF: unknown key"),
     ("cylinder key on a prism", dict(extra="thickness = 0.1"), r"thickness: unknown key"),
-    ("volume fraction > 1", dict(agg={"volume_fraction": "1.5"}), r"volume_fraction: must be <= 1"),
+    ("volume fraction > 1", dict(agg={"volume_fraction": "1.5"}), r"volume_fraction: must be < 1"),
     ("unpackable fraction", dict(agg={"d_min": "0.002", "volume_fraction": "0.9"}),
      r"volume_fraction: .*beyond what can be packed"),
     ("fraction and mix", dict(agg_extra="[mesh.aggregates.mix]\nc = 400\nw_c = 0.5"),
@@ -77,7 +77,7 @@ def test_mix_design_errors_and_result():
 def test_packing_failure_is_a_case_error():
     """A fraction that passes the up-front bound but that random sequential addition
     cannot reach (measured: it jams near 0.26 here) fails naming the key."""
-    c = Case.from_text(text(agg={"volume_fraction": "1.0"}, extra=""))
+    c = Case.from_text(text(agg={"volume_fraction": "0.99"}, extra=""))
     with pytest.raises(CaseError, match=r"volume_fraction: only \d+ of \d+ aggregates"):
         build_mesh(c)
 

@@ -40,6 +40,7 @@ Outputs of :func:`run` (one run folder):
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -100,6 +101,24 @@ def _err(case: Case, where: str, msg: str) -> CaseError:
     return CaseError(f"{case.path}: {where}: {msg}")
 
 
+def _number(sec, key: str, default: float = 0.0) -> float:
+    """``sec``'s ``key`` as a finite number (the post-processor reads the loads before their
+    own solver's check does): a list, a table or a string is a CaseError naming the key."""
+    v = sec.data.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise _err(sec.case, f"[{sec.name}] {key}", f"must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _vector(sec) -> tuple:
+    v = sec.data.get("vector", [0.0, 0.0, 0.0])
+    if not isinstance(v, list) or len(v) != 3 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in v):
+        raise _err(sec.case, f"[{sec.name}] vector", f"must be 3 finite numbers [Pa], got {v!r}")
+    return tuple(float(x) for x in v)
+
+
 def _on_top(case: Case, dotted: str, top: str) -> list:
     return [s for s in case.sections(dotted) if s.data.get("set") == top]
 
@@ -110,21 +129,20 @@ def _mech_load(case: Case, top: str) -> tuple[str, float, tuple, float]:
     if len(loads) != 1:
         raise _err(case, "[[mech.load]]", f"mode 1 needs exactly one load on set {top!r} "
                    f"(kind = \"pressure\", value = t* [Pa]), found {len(loads)}")
-    d = loads[0].data
-    kind = d.get("kind")
+    load = loads[0]
+    kind = load.data.get("kind")
     if kind not in ("pressure", "traction"):
-        raise _err(case, f"[{loads[0].name}] kind", f"the Terzaghi load must be \"pressure\" or "
+        raise _err(case, f"[{load.name}] kind", f"the Terzaghi load must be \"pressure\" or "
                    f"\"traction\", got {kind!r}")
-    hist = d.get("history", "constant")
+    hist = load.data.get("history", "constant")
     if hist == "constant":
         rise = 0.0
     elif hist == "ramp":
-        rise = float(d.get("rise_time", 0.0))
+        rise = _number(load, "rise_time")
     else:
-        raise _err(case, f"[{loads[0].name}] history", f"the analytical reference knows a step "
+        raise _err(case, f"[{load.name}] history", f"the analytical reference knows a step "
                    f"(\"constant\") or a linear \"ramp\", got {hist!r}")
-    vec = tuple(float(v) for v in d.get("vector", (0.0, 0.0, 0.0)))
-    return kind, float(d.get("value", 0.0)), vec, rise
+    return kind, _number(load, "value"), _vector(load), rise
 
 
 def _flow_bc(case: Case, top: str) -> tuple[float, float]:
@@ -133,13 +151,12 @@ def _flow_bc(case: Case, top: str) -> tuple[float, float]:
     if len(bcs) != 1:
         raise _err(case, "[[flow.bc]]", f"Terzaghi needs one pressure bc on set {top!r} "
                    f"(p = 0 in mode 1, p = p* in mode 2), found {len(bcs)}")
-    d = bcs[0].data
-    hist = d.get("history", "constant")
-    value = float(d.get("value", 0.0))
+    hist = bcs[0].data.get("history", "constant")
+    value = _number(bcs[0], "value")
     if hist == "constant":
         return value, 0.0
-    if hist == "ramp" and float(d.get("start", 0.0)) == 0.0:
-        return value, float(d.get("t_ramp", 0.0))
+    if hist == "ramp" and _number(bcs[0], "start") == 0.0:
+        return value, _number(bcs[0], "t_ramp")
     raise _err(case, f"[{bcs[0].name}] history", "the analytical reference knows a constant "
                "pressure or a ramp from start = 0")
 
@@ -194,7 +211,7 @@ def read_setup(case: Case) -> Setup:
         if load == 0.0:
             raise _err(case, "[[flow.bc]] value", "mode 2 needs p* != 0 on the top")
         for s in _on_top(case, "mech.load", top):
-            if float(s.data.get("value", 0.0)) != 0.0 or any(s.data.get("vector", ())):
+            if _number(s, "value") != 0.0 or any(_vector(s)):
                 raise _err(case, f"[{s.name}]", "mode 2 has zero traction on the top; remove "
                            "the load or set its value to 0")
     return Setup(mode=mode, top=top, n_bins=n_bins, fractions=tuple(float(f) for f in fr),

@@ -302,6 +302,9 @@ class StepInputs:
     crack_cond: np.ndarray
     #: step [s] (physical time)
     dt: float
+    #: (n_tets,) fixed-stress split: change over the step of the pressures the
+    #: mechanics' strains answer to, ``p_lag_new - p_lag_old`` [Pa]; None: no split
+    lagged_pressure_change: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

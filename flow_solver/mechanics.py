@@ -74,11 +74,18 @@ class PeerInputs:
     def __init__(self, n_facets: int, n_tets: int):
         self.prev = (np.zeros(n_facets), np.zeros(n_tets))
         self.latest = (np.zeros(n_facets), np.zeros(n_tets))
+        #: the pore pressures the mechanics applied when it produced prev / latest [Pa]
+        #: (the lagged pressures of the fixed-stress split)
+        self.applied_prev = np.zeros(n_tets)
+        self.applied_latest = np.zeros(n_tets)
         self.t0 = 0.0
         self.t1 = 0.0
 
-    def receive(self, opening: np.ndarray, strain: np.ndarray) -> None:
+    def receive(self, opening: np.ndarray, strain: np.ndarray,
+                pressure_applied: np.ndarray | None = None) -> None:
         self.latest = (np.array(opening, dtype=np.float64), np.array(strain, dtype=np.float64))
+        if pressure_applied is not None:
+            self.applied_latest = np.array(pressure_applied, dtype=np.float64)
 
     def begin_step(self, t0: float, t1: float) -> None:
         """The coupling step (t0, t1] in flow time over which prev -> latest is ramped."""
@@ -86,12 +93,35 @@ class PeerInputs:
 
     def end_step(self) -> None:
         self.prev = self.latest
+        self.applied_prev = self.applied_latest
+
+    def _fraction(self, t_flow: float) -> float:
+        span = self.t1 - self.t0
+        return 1.0 if span <= 0.0 else min(max((t_flow - self.t0) / span, 0.0), 1.0)
 
     def at(self, t_flow: float) -> tuple[np.ndarray, np.ndarray]:
-        span = self.t1 - self.t0
-        s = 1.0 if span <= 0.0 else min(max((t_flow - self.t0) / span, 0.0), 1.0)
+        s = self._fraction(t_flow)
         (o0, e0), (o1, e1) = self.prev, self.latest
         return o0 + s * (o1 - o0), e0 + s * (e1 - e0)
+
+    def applied_at(self, t_flow: float) -> np.ndarray:
+        """The mechanics' applied pressures, ramped as the strains are [Pa]."""
+        s = self._fraction(t_flow)
+        return self.applied_prev + s * (self.applied_latest - self.applied_prev)
+
+    def state(self) -> dict:
+        """Plain arrays for a checkpoint."""
+        return {"prev_opening": self.prev[0], "prev_strain": self.prev[1],
+                "latest_opening": self.latest[0], "latest_strain": self.latest[1],
+                "applied_prev": self.applied_prev, "applied_latest": self.applied_latest,
+                "t01": np.array([self.t0, self.t1])}
+
+    def load_state(self, st: dict) -> None:
+        self.prev = (np.array(st["prev_opening"]), np.array(st["prev_strain"]))
+        self.latest = (np.array(st["latest_opening"]), np.array(st["latest_strain"]))
+        self.applied_prev = np.array(st["applied_prev"])
+        self.applied_latest = np.array(st["applied_latest"])
+        self.t0, self.t1 = (float(x) for x in st["t01"])
 
     @property
     def opening_time_dependent(self) -> bool:

@@ -45,6 +45,18 @@ class SolverSettings:
     newton: NewtonSettings = NewtonSettings()
 
 
+def _diagonal_positions(pattern: Pattern, n_tets: int) -> np.ndarray:
+    """(n_tets,) position in the CSR data of the diagonal entry of each tet node.
+
+    Tet nodes are always unknowns and come first, so tet ``i`` is row ``i``."""
+    ip, ind = pattern.indptr, pattern.indices
+    rows = np.repeat(np.arange(ip.size - 1), np.diff(ip))
+    at = np.flatnonzero(ind == rows)
+    pos = np.full(ip.size - 1, -1, dtype=np.int64)
+    pos[rows[at]] = at
+    return np.ascontiguousarray(pos[:n_tets])
+
+
 class FlowModel:
     """Lattice + BC layout + material + linear solver.
 
@@ -95,6 +107,9 @@ class FlowModel:
         self.flux_area = (np.zeros(0) if flux_area is None
                           else np.asarray(flux_area, dtype=np.float64))
         self.flux_rate = np.zeros(self.flux_nodes.size)  # inflow density [m/s]
+        #: (n_tets,) fixed-stress storage beta V_i of each tet node [m^3/Pa]; None: off
+        self.fixed_stress: np.ndarray | None = None
+        self._diag_pos = _diagonal_positions(self.pattern, geom.n_tets)
         self._ws: dict | None = None
         self._version = 0          # bumped when the linear part of J changes
         self._setup_version = -1
@@ -118,7 +133,32 @@ class FlowModel:
         if self.flux_nodes.size:
             ws["residual"][self.flux_nodes] -= self.flux_rate * self.flux_area
             ws["magnitude"][self.flux_nodes] += np.abs(self.flux_rate * self.flux_area)
+        if self.fixed_stress is not None and step.lagged_pressure_change is not None:
+            self._add_fixed_stress(ws, p, step)
         return ws
+
+    def set_fixed_stress(self, beta: np.ndarray | float) -> None:
+        """Switch the fixed-stress storage ``beta V_i`` on (``beta`` [1/Pa], per tet or one)."""
+        n = self.geom.n_tets
+        beta = np.broadcast_to(np.asarray(beta, dtype=np.float64), (n,))
+        self.fixed_stress = np.ascontiguousarray(beta * self.geom.node_volume()[:n])
+        self.matrix_changed()
+
+    def _add_fixed_stress(self, ws: dict, p: np.ndarray, step: StepInputs) -> None:
+        """The fixed-stress term ``beta V_i [(p_i - p_i^n) - (p_lag_i - p_lag_i^n)]``.
+
+        It replaces the lagged strain's ``b dV e_v`` by what the strain would be
+        had the mean total stress stayed at its lagged value (Kim et al. 2011):
+        ``b de_v ~ b de_v,lag + (b^2/K_dr)(dp - dp_lag)``; see docs/coupling.md.
+        """
+        n = self.geom.n_tets
+        c = self.fixed_stress
+        stored = c * ((p[:n] - step.p_old[:n]) - step.lagged_pressure_change)
+        inv_dt = 1.0 / step.dt
+        ws["residual"][:n] += inv_dt * stored
+        ws["magnitude"][:n] += inv_dt * np.abs(stored)
+        ws["storage"][:n] += stored
+        ws["data"][self._diag_pos] += inv_dt * c
 
     def newton(self, p: np.ndarray, step: StepInputs) -> NewtonResult:
         """Backward-Euler step: solve R(p) = 0 in place for the free nodes."""

@@ -133,6 +133,10 @@ class FlowSolver:
         self.mass_tolerance = 0.0
         self.content0 = 0.0
         self.last_newton = None
+        #: (n_tets,) pressures the mechanics' current strains answer to (fixed-stress) [Pa]
+        self.p_lagged = np.full(g.n_tets, self.cfg.p_init)
+        #: fixed-stress beta = b^2 / K_dr [1/Pa]; 0: off
+        self.fixed_stress_beta = 0.0
         self.writer: FlowWriter | None = None
         self.progress = Progress("flow", t_end=self.schedule.t_sim)
         self._wall0 = time.monotonic()
@@ -173,14 +177,20 @@ class FlowSolver:
         g = self.geom
         o = np.asarray(fields.get("crack_opening_normal", np.zeros(g.n_facets)), dtype=np.float64)
         e = np.asarray(fields.get("volumetric_strain", np.zeros(g.n_tets)), dtype=np.float64)
+        pa = fields.get("pressure_applied")
         if o.shape != (g.n_facets,) or e.shape != (g.n_tets,):
             raise ValueError(f"fields_in: crack_opening_normal {o.shape} / volumetric_strain "
                              f"{e.shape}, expected ({g.n_facets},) / ({g.n_tets},)")
+        if pa is not None and np.shape(pa) != (g.n_tets,):
+            raise ValueError(f"fields_in: pressure_applied {np.shape(pa)}, expected ({g.n_tets},)")
         if not self._peer:
             # first exchange: ramp from the current state
             self.inputs_peer.prev = (self.opening.copy(), self.ev.copy())
+            if pa is not None:
+                self.inputs_peer.applied_prev = np.array(pa, dtype=np.float64)
+                self.p_lagged = np.array(pa, dtype=np.float64)
         self._peer = True
-        self.inputs_peer.receive(o, e)
+        self.inputs_peer.receive(o, e, pa)
 
     def advance_to(self, t_mech: float) -> None:
         """Substep from the current time to ``t_mech`` (mech time) in flow time."""
@@ -205,6 +215,39 @@ class FlowSolver:
         if self._peer:
             self.inputs_peer.end_step()
         self.t_mech = t_mech
+
+    def set_fixed_stress(self, beta: float) -> None:
+        """Carry the fixed-stress storage ``beta (p - p_lagged)`` per tet (beta [1/Pa])."""
+        if not (beta > 0.0 and math.isfinite(beta)):
+            raise ValueError(f"fixed-stress beta must be finite and > 0, got {beta!r}")
+        self.fixed_stress_beta = float(beta)
+        self.model.set_fixed_stress(beta)
+
+    # ------------------------------------------------------------ checkpoint
+    _STATE = ("p", "opening", "ev", "vc", "kc", "flux", "p_lagged")
+    _SCALARS = ("t_mech", "t_flow", "n_steps", "newton_total", "newton_max",
+                "storage_change", "net_inflow", "mass_tolerance", "content0")
+
+    def save_state(self) -> dict:
+        """The whole state at the current sync point, as plain arrays (copies)."""
+        st = {k: np.array(getattr(self, k)) for k in self._STATE}
+        st["scalars"] = np.array([float(getattr(self, k)) for k in self._SCALARS])
+        st["peer"] = np.array([1.0 if self._peer else 0.0])
+        for k, v in self.inputs_peer.state().items():
+            st[f"inputs_{k}"] = np.array(v)
+        return st
+
+    def load_state(self, st: dict) -> None:
+        """Go back to a state of :meth:`save_state`."""
+        for k in self._STATE:
+            setattr(self, k, np.array(st[k]))
+        for k, v in zip(self._SCALARS, np.asarray(st["scalars"]), strict=True):
+            setattr(self, k, int(v) if k in ("n_steps", "newton_total", "newton_max")
+                    else float(v))
+        self._peer = bool(np.asarray(st["peer"])[0])
+        self.inputs_peer.load_state({k[len("inputs_"):]: v for k, v in st.items()
+                                     if k.startswith("inputs_")})
+        self.model.matrix_changed()
 
     def _darcy_area(self) -> np.ndarray:
         """(n_elements,) area of the Darcy conductance ``kappa_0 area / (mu_f l)`` [m^2].
@@ -270,8 +313,12 @@ class FlowSolver:
             vc, kc = self.model.cracks(opening)
             if not np.array_equal(kc, self.kc) or not np.array_equal(vc, self.vc):
                 self.model.matrix_changed()
+        p_lag = None
+        if self.fixed_stress_beta > 0.0 and self._peer:
+            p_lag = self.inputs_peer.applied_at(t_next)
         step = StepInputs(p_old=self.p.copy(), ev_old=self.ev, ev_new=ev, vc_old=self.vc,
-                          vc_new=vc, crack_cond=kc, dt=dt)
+                          vc_new=vc, crack_cond=kc, dt=dt,
+                          lagged_pressure_change=None if p_lag is None else p_lag - self.p_lagged)
         self._impose_dirichlet(t_next)
         self._flux_rates(t_next)
         res = self.model.newton(self.p, step)
@@ -289,6 +336,8 @@ class FlowSolver:
         # what Newton's test lets through: |sum R| <= sqrt(n) ||R||_2 <= sqrt(n) target
         self.mass_tolerance += dt * math.sqrt(self.model.pattern.n_free) * res.target
         self.opening, self.ev, self.vc, self.kc = opening, ev, vc, kc
+        if p_lag is not None:
+            self.p_lagged = p_lag
         self.t_flow = t_next
         self.n_steps += 1
         self.newton_total += res.iterations

@@ -20,7 +20,9 @@ Exchanged fields (names are the wire names, all float64, C-contiguous):
 
 * mech -> flow: ``crack_opening_normal`` (n_facets,) [m], normal crack opening
   delta_N of every facet (Eq. 5); ``volumetric_strain`` (n_tets,) [-], e_V of
-  every tet.
+  every tet; ``pressure_applied`` (n_tets,) [Pa], the pore pressure the
+  mechanics applied when it produced them (the fixed-stress split's lagged
+  pressure; the implicit scheme's convergence test).
 * flow -> mech: ``pressure`` (n_tets,) [Pa], the pore pressure of every tet point
   (compression positive), which acts on all 12 facets of the tet (Eq. 8).
 
@@ -35,7 +37,7 @@ from typing import Protocol
 
 import numpy as np
 
-MECH_TO_FLOW = ("crack_opening_normal", "volumetric_strain")
+MECH_TO_FLOW = ("crack_opening_normal", "volumetric_strain", "pressure_applied")
 FLOW_TO_MECH = ("pressure",)
 
 

@@ -73,13 +73,15 @@ from .errors import (
     exit_code_for,
 )
 from .schedule import Schedule
+from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
 #: handshake keys compared exactly (after the solver's info and the schedule)
 _COMPARED = ("protocol_version", "mesh_fingerprint", "counts", "k_time", "scheme",
-             "sync_times", "biot_coefficient")
+             "sync_times", "biot_coefficient", "coupling")
 #: which count sizes each wire field
-FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "pressure": "tets"}
+FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "pressure": "tets",
+               "pressure_applied": "tets"}
 
 
 def _log(msg: str) -> None:
@@ -223,12 +225,15 @@ class _Sync:
     def peer_names(self) -> tuple:
         return FLOW_TO_MECH if self.role == "mech" else MECH_TO_FLOW
 
-    def send_fields(self, solver, step: int, wait: bool) -> None:
-        fields = {k: np.ascontiguousarray(v, dtype=np.float64)
-                  for k, v in solver.fields_out().items()}
+    def send_fields(self, solver, step: int, wait: bool, fields: dict | None = None,
+                    meta: dict | None = None) -> None:
+        """Send the solver's fields (or ``fields``) of sync point ``step``."""
+        src = solver.fields_out() if fields is None else fields
+        fields = {k: np.ascontiguousarray(v, dtype=np.float64) for k, v in src.items()}
         self._check_fields(fields, self.own_names(), f"this side ({self.role})", step)
         t0 = time.monotonic()
-        self.chan.send(Message("fields", step, self.schedule.time(step), fields), wait=wait)
+        self.chan.send(Message("fields", step, self.schedule.time(step), fields,
+                               meta=meta or {}), wait=wait)
         self.wait += time.monotonic() - t0  # a blocking send is time at the sync point
 
     def recv(self, mtype: str, step: int) -> Message:
@@ -238,20 +243,25 @@ class _Sync:
         self._expect(msg, mtype, step)
         return msg
 
-    def recv_fields(self, solver, step: int) -> None:
+    def recv_message(self, step: int, expect_iteration: int | None = None) -> Message:
+        """The peer's checked ``fields`` message of sync point ``step``."""
         msg = self.recv("fields", step)
         self._check_fields(msg.fields, self.peer_names(), self.peer, step)
-        solver.fields_in(msg.fields)
+        if expect_iteration is not None and msg.meta.get("iteration") != expect_iteration:
+            raise ProtocolError(
+                f"{self.role}: window {step}: expected iteration {expect_iteration} from "
+                f"{self.peer}, got {msg.meta.get('iteration')!r}")
         self.n_sync += 1
         if self.log_fields:
             self.log_fields = False
             _log(f"[{self.role}] exchanging: sends {', '.join(self.own_names())}; receives "
                  + ", ".join(f"{k} {v.shape}" for k, v in msg.fields.items()))
+        return msg
 
-    def exchange(self, solver, step: int) -> None:
-        """Jacobi exchange: queue own fields, receive the peer's meanwhile."""
-        self.send_fields(solver, step, wait=False)
-        self.recv_fields(solver, step)
+    def recv_fields(self, step: int) -> dict:
+        return self.recv_message(step).fields
+
+    def wait_sent(self) -> None:
         t0 = time.monotonic()
         self.chan.wait_sent()  # own arrays may be views of the solver state
         self.wait += time.monotonic() - t0
@@ -268,6 +278,9 @@ def hello_info(solver_info: dict, schedule: Schedule, role: str) -> dict:
                 f"says {_short(sched[key])}"
             )
         info[key] = sched[key]
+    # the coupling settings both sides must share (scheme details, stabilization)
+    info["coupling"] = {k: sched[k] for k in ("stabilization", "drained_bulk_modulus",
+                                              "iteration", "checkpoint_every")}
     info["role"] = role
     info["protocol_version"] = PROTOCOL_VERSION
     info.setdefault("pid", os.getpid())
@@ -291,9 +304,23 @@ def compare_hello(mine: dict, theirs: dict, role: str) -> list[str]:
             if key == "protocol_version" or (a is None) != (b is None):
                 diffs.append(f"{key}: {role} has {_short(a)}, {peer} has {_short(b)}")
             continue
-        if not _same(a, b):
+        if isinstance(a, dict) and isinstance(b, dict):
+            diffs.extend(_dict_diffs(key, a, b, role, peer))
+        elif not _same(a, b):
             diffs.append(f"{key}: {role} has {_short(a)}, {peer} has {_short(b)}")
     return diffs
+
+
+def _dict_diffs(prefix: str, a: dict, b: dict, role: str, peer: str) -> list[str]:
+    """Differences of two nested dicts, one line per differing leaf (``a.b.c: ...``)."""
+    out = []
+    for k in sorted(set(a) | set(b)):
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out.extend(_dict_diffs(f"{prefix}.{k}", x, y, role, peer))
+        elif not _same(x, y):
+            out.append(f"{prefix}.{k}: {role} has {_short(x)}, {peer} has {_short(y)}")
+    return out
 
 
 def couple(solver, schedule: Schedule, chan) -> dict:
@@ -330,33 +357,21 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         if schedule.is_output(0):
             solver.write_output()
 
+        _setup_stabilization(solver, schedule, mine, theirs, role)
+        scheme = make_scheme(solver, schedule, sync, _log)
         n = schedule.n_steps
-        if schedule.scheme == "jacobi":
-            for k in range(1, n + 1):
-                step = k - 1
-                sync.exchange(solver, k - 1)
-                step = k
-                solver.advance_to(schedule.time(k))
-                if schedule.is_output(k):
+        # ---- the participant loop (preCICE adapter shape), the same for every scheme
+        scheme.initialize()
+        while scheme.ongoing:
+            scheme.begin_window()
+            step = scheme.k
+            scheme.read()
+            solver.advance_to(scheme.t_next)
+            scheme.write()
+            if scheme.advance_coupling():
+                if schedule.is_output(scheme.k):
                     solver.write_output()
-                _report(prog, sync, k, schedule)
-        else:  # gauss-seidel, mechanics leading
-            sync.exchange(solver, 0)
-            for k in range(1, n + 1):
-                step = k
-                if role == "mech":
-                    solver.advance_to(schedule.time(k))
-                    if schedule.is_output(k):
-                        solver.write_output()
-                    sync.send_fields(solver, k, wait=True)
-                    sync.recv_fields(solver, k)
-                else:
-                    sync.recv_fields(solver, k)
-                    solver.advance_to(schedule.time(k))
-                    if schedule.is_output(k):
-                        solver.write_output()
-                    sync.send_fields(solver, k, wait=True)
-                _report(prog, sync, k, schedule)
+                _report(prog, sync, scheme, schedule)
 
         # ---- final
         step = n
@@ -368,6 +383,7 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         # the wait at the final sync point is part of the run: wall after it
         wall = time.monotonic() - t0
         out = {"role": role, "mode": "coupled", "scheme": schedule.scheme, "steps": n,
+               "stabilization": schedule.stabilization, "coupling": scheme.stats(),
                "wall": wall, "wait": sync.wait,
                "wait_share": sync.wait / wall if wall > 0 else 0.0,
                "bytes_sent": chan.bytes_sent, "bytes_received": chan.bytes_received,
@@ -392,11 +408,37 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         _progress.set_watchdog(None)
 
 
-def _report(prog, sync: _Sync, k: int, schedule: Schedule) -> None:
+def _report(prog, sync: _Sync, scheme, schedule: Schedule) -> None:
+    k = scheme.k
+    extra = {}
+    if schedule.scheme == "implicit":
+        extra["iterations"] = scheme.iterations[-1]
     prog.update(step=k, t=schedule.time(k), force=k == schedule.n_steps,
-                n_steps=schedule.n_steps, wait=round(sync.wait, 3))
+                n_steps=schedule.n_steps, wait=round(sync.wait, 3), **extra)
     _progress.emit_event("sync", step=k, t=schedule.time(k), n_steps=schedule.n_steps,
-                         wait=sync.wait)
+                         wait=sync.wait, **extra)
+
+
+def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict,
+                         role: str) -> None:
+    """Fixed-stress: the flow side takes beta = b^2 / K_dr (K_dr: case, else the mechanics')."""
+    if schedule.stabilization != "fixed-stress" or role != "flow":
+        return
+    k_dr = schedule.drained_bulk_modulus
+    if k_dr is None:
+        k_dr = theirs.get("drained_bulk_modulus")
+    if not isinstance(k_dr, (int, float)) or not k_dr > 0:
+        raise HandshakeMismatch(
+            f"{role}: stabilization = \"fixed-stress\" needs the drained bulk modulus: the "
+            f"mechanics reported {k_dr!r}; set [coupling] drained_bulk_modulus [Pa]")
+    b = float(mine.get("biot_coefficient") or 0.0)
+    if b == 0.0:
+        _log(f"[{role}] fixed-stress: b = 0, nothing to stabilise")
+        return
+    beta = b * b / float(k_dr)
+    solver.set_fixed_stress(beta)
+    _log(f"[{role}] fixed-stress split: beta = b^2/K_dr = {beta:.4g} 1/Pa "
+         f"(K_dr = {float(k_dr):.4g} Pa)")
 
 
 def _error_text(exc: BaseException) -> str:

@@ -17,9 +17,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .acceleration import ACCELERATIONS
 from .case import Case, CaseError, Section
 
-SCHEMES = ("jacobi", "gauss-seidel")
+SCHEMES = ("jacobi", "gauss-seidel", "implicit")
+STABILIZATIONS = ("none", "fixed-stress")
+ON_MAX_ITERATIONS = ("warn", "error")
 
 #: two times closer than this fraction of ``t_sim`` are the same time
 TIME_TOL = 1e-9
@@ -41,6 +44,32 @@ class Timeouts:
 
 
 @dataclass(frozen=True)
+class Iteration:
+    """The implicit scheme's window iteration (``scheme = "implicit"``)."""
+
+    #: "constant" | "aitken" | "iqn-ils" (:mod:`ipc.acceleration`)
+    acceleration: str = "iqn-ils"
+    #: relative change of every exchanged field below which a window is converged [-]
+    tol: float = 1e-3
+    #: most iterations of one window [-]
+    max_iterations: int = 30
+    #: "warn" (log, summary, go on) or "error" when a window hits max_iterations
+    on_max_iterations: str = "warn"
+    #: (initial) under-relaxation factor omega [-]
+    relaxation: float = 0.5
+    #: IQN-ILS: previous windows whose columns are reused [-]
+    reuse: int = 8
+    #: IQN-ILS: QR1 filter threshold [-]
+    filter_eps: float = 1e-2
+
+    def to_dict(self) -> dict:
+        return {"acceleration": self.acceleration, "tol": self.tol,
+                "max_iterations": self.max_iterations,
+                "on_max_iterations": self.on_max_iterations, "relaxation": self.relaxation,
+                "reuse": self.reuse, "filter_eps": self.filter_eps}
+
+
+@dataclass(frozen=True)
 class Schedule:
     """When the solvers synchronize and what order they go in (paper Sec. 4.3)."""
 
@@ -57,6 +86,14 @@ class Schedule:
     output_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: channel deadlines
     timeouts: Timeouts = field(default_factory=Timeouts)
+    #: "none" or "fixed-stress": the flow carries beta (p - p_lagged) (docs/coupling.md)
+    stabilization: str = "none"
+    #: drained bulk modulus K_dr for beta = b^2 / K_dr [Pa]; None: the mechanics' own
+    drained_bulk_modulus: float | None = None
+    #: the window iteration of scheme = "implicit"
+    iteration: Iteration = field(default_factory=Iteration)
+    #: write a restart checkpoint every this many sync points (0: never) [-]
+    checkpoint_every: int = 0
 
     def __post_init__(self) -> None:
         st = np.ascontiguousarray(self.sync_times, dtype=np.float64)
@@ -67,6 +104,9 @@ class Schedule:
             raise ValueError("sync_times must start at 0 and increase strictly")
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
+        if self.stabilization not in STABILIZATIONS:
+            raise ValueError(f"stabilization must be one of {STABILIZATIONS}, "
+                             f"got {self.stabilization!r}")
         object.__setattr__(self, "sync_times", st)
         object.__setattr__(self, "output_times", ot)
         tol = TIME_TOL * max(self.t_sim, 1e-300)
@@ -92,6 +132,38 @@ class Schedule:
         t_sim = sec.get_float("t_sim", min_exclusive=0.0, unit="s")
         k_time = sec.get_float("k_time", 1.0, min_exclusive=0.0)
         scheme = sec.get_str("scheme", "jacobi", choices=SCHEMES)
+        stabilization = sec.get_str("stabilization", "none", choices=STABILIZATIONS)
+        k_dr = None
+        if sec.has("drained_bulk_modulus"):
+            k_dr = sec.get_float("drained_bulk_modulus", min_exclusive=0.0, unit="Pa")
+            if stabilization != "fixed-stress":
+                raise sec.error("drained_bulk_modulus", 'is used only with stabilization = '
+                                '"fixed-stress"; remove it or set that')
+        iteration = Iteration()
+        it_keys = ("acceleration", "tol", "max_iterations", "on_max_iterations",
+                   "relaxation", "reuse", "filter_eps")
+        if scheme == "implicit":
+            iteration = Iteration(
+                acceleration=sec.get_str("acceleration", Iteration.acceleration,
+                                         choices=ACCELERATIONS),
+                tol=sec.get_float("tol", Iteration.tol, min_exclusive=0.0, max=0.5),
+                max_iterations=_bounded_int(sec, "max_iterations", Iteration.max_iterations,
+                                            1, 10_000),
+                on_max_iterations=sec.get_str("on_max_iterations",
+                                              Iteration.on_max_iterations,
+                                              choices=ON_MAX_ITERATIONS),
+                relaxation=sec.get_float("relaxation", Iteration.relaxation,
+                                         min_exclusive=0.0, max=1.0),
+                reuse=_bounded_int(sec, "reuse", Iteration.reuse, 0, 1000),
+                filter_eps=sec.get_float("filter_eps", Iteration.filter_eps,
+                                         min_exclusive=0.0, max=1.0),
+            )
+        else:
+            for key in it_keys:
+                if sec.has(key):
+                    raise sec.error(key, 'is a setting of scheme = "implicit" (the window '
+                                    'iteration); remove it or set scheme = "implicit"')
+        checkpoint_every = sec.get_int("checkpoint_every", 0, min=0)
         tol = TIME_TOL * t_sim
 
         has_n, has_list = sec.has("n_sync"), sec.has("sync_times")
@@ -136,7 +208,9 @@ class Schedule:
                 )
         sec.reject_unknown()
         return cls(t_sim=t_sim, k_time=k_time, sync_times=sync, scheme=scheme,
-                   output_times=out, timeouts=timeouts)
+                   output_times=out, timeouts=timeouts, stabilization=stabilization,
+                   drained_bulk_modulus=k_dr, iteration=iteration,
+                   checkpoint_every=checkpoint_every)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -168,16 +242,31 @@ class Schedule:
             "scheme": self.scheme,
             "sync_times": self.sync_times.tolist(),
             "output_times": self.output_times.tolist(),
+            "stabilization": self.stabilization,
+            "drained_bulk_modulus": self.drained_bulk_modulus,
+            "iteration": self.iteration.to_dict() if self.scheme == "implicit" else None,
+            "checkpoint_every": self.checkpoint_every,
         }
 
     def describe(self) -> str:
         """One line for logs."""
         dts = np.diff(self.sync_times)
         return (
-            f"coupling: scheme={self.scheme}, {self.n_steps} steps over t_sim={self.t_sim:g} s "
+            f"coupling: scheme={self.scheme}"
+            + (f" ({self.iteration.acceleration}, tol {self.iteration.tol:g}, "
+               f"<= {self.iteration.max_iterations} iterations)"
+               if self.scheme == "implicit" else "")
+            + f", stabilization={self.stabilization}, {self.n_steps} steps over t_sim={self.t_sim:g} s "
             f"(mech time; dt_sync {dts.min():g}..{dts.max():g} s), k_time={self.k_time:g}, "
             f"{self.output_times.size} output time(s)"
         )
+
+
+def _bounded_int(sec: Section, key: str, default: int, lo: int, hi: int) -> int:
+    v = sec.get_int(key, default, min=lo)
+    if v > hi:
+        raise sec.error(key, f"must be <= {hi}, got {v}")
+    return v
 
 
 def _time_list(sec: Section, key: str, t_sim: float) -> np.ndarray:

@@ -138,7 +138,6 @@ class MechSolver:
         n = mesh.particles.n
         bases = [load_basis(mesh, ld) for ld in s.loads]
         self._histories: list[History] = [ld.history for ld in s.loads]
-        # the Biot forces are the last basis row; its weight is the pressure history
         self.pressure = np.zeros(mesh.tets.n)
         self._pressure_unit = np.zeros(mesh.tets.n)
         self._pressure_history = History(np.array([0.0]), np.array([0.0]))
@@ -148,7 +147,16 @@ class MechSolver:
             else:
                 self._pressure_unit = np.full(mesh.tets.n, s.pressure.value)
             self._pressure_history = s.pressure.history
+        # the Biot forces are the last two basis rows: F(p_unit) weighted by the
+        # pressure history and F(p_delta) weighted by a ramp over the coupling step
+        # (the implicit scheme ramps the pressures; the explicit ones hold them)
         bases.append(self.facets.pressure_forces(self._pressure_unit, mat.b))
+        bases.append(np.zeros((n, 6)))
+        self._pressure_delta = np.zeros(mesh.tets.n)
+        self._ramp_history = History(np.array([0.0]), np.array([0.0]))
+        #: ramp the received pressures over the next step instead of holding them
+        self.pressure_ramp = False
+        self._pressure_target: np.ndarray | None = None
         self._basis = np.ascontiguousarray(np.stack(bases))
         self._weights = np.zeros(len(bases))
         self._energy = np.zeros(4)
@@ -187,10 +195,15 @@ class MechSolver:
             "sync_times": sch.sync_times.tolist() if sch is not None else [],
             "scheme": sch.scheme if sch is not None else "jacobi",
             "biot_coefficient": self.material.b,
+            # isotropic expansion strains every facet equally, so the lattice's drained
+            # bulk modulus is exactly E0/3 (docs/coupling.md); beta = b^2 / K_dr
+            "drained_bulk_modulus": self.material.E0 / 3.0,
         }
 
     def fields_out(self) -> dict[str, np.ndarray]:
-        """Normal crack openings max(delta_N, 0) (n_facets,) [m] and e_V (n_tets,) [-].
+        """Normal crack openings max(delta_N, 0) (n_facets,) [m], e_V (n_tets,) [-] and
+        the pore pressures applied now (n_tets,) [Pa] (what these strains answer to,
+        the lagged pressure of the fixed-stress split).
 
         Compaction closure (delta_N < 0 in compression) is not a crack the
         fluid can fill, so it is sent as zero opening.
@@ -199,6 +212,7 @@ class MechSolver:
             "crack_opening_normal": np.ascontiguousarray(
                 np.maximum(self.facets.opening[:, 0], 0.0)),
             "volumetric_strain": self.facets.volumetric_strain.copy(),
+            "pressure_applied": np.ascontiguousarray(self.current_pressure()),
         }
 
     def fields_in(self, fields: dict[str, np.ndarray]) -> None:
@@ -208,9 +222,19 @@ class MechSolver:
             raise ValueError(f"pressure must have shape ({self.mesh.tets.n},), got {p.shape}")
         if not np.all(np.isfinite(p)):
             raise ValueError("received non-finite pressures")
-        self._pressure_unit = p
+        if self.pressure_ramp:
+            self._pressure_target = p.copy()  # ramped to over the next advance_to
+            return
+        self._set_pressure(p, np.zeros_like(p), History(np.array([0.0]), np.array([0.0])))
+
+    def _set_pressure(self, start: np.ndarray, delta: np.ndarray, ramp: History) -> None:
+        """Pressures ``start + ramp(t) delta`` from now on (Biot rows of the basis)."""
+        self._pressure_unit = np.ascontiguousarray(start)
         self._pressure_history = History.constant()
-        self.facets.pressure_forces(p, self.material.b, self._basis[-1])
+        self._pressure_delta = np.ascontiguousarray(delta)
+        self._ramp_history = ramp
+        self.facets.pressure_forces(self._pressure_unit, self.material.b, self._basis[-2])
+        self.facets.pressure_forces(self._pressure_delta, self.material.b, self._basis[-1])
 
     def advance_to(self, t_mech: float) -> None:
         """Subcycle equal explicit steps (each <= dt) from the current time to ``t_mech``.
@@ -223,6 +247,11 @@ class MechSolver:
         span = t_mech - st.t
         if span <= 0.0:
             return
+        if self._pressure_target is not None:
+            start = self.current_pressure()
+            self._set_pressure(start, self._pressure_target - start,
+                               History(np.array([st.t, t_mech]), np.array([0.0, 1.0])))
+            self._pressure_target = None
         n = max(1, math.ceil(span / self.dt * (1.0 - 1e-12)))
         dt = span / n
         check = self.settings.time.check_every
@@ -270,6 +299,45 @@ class MechSolver:
             self.writer = None
         return summary
 
+    # ================================================================ checkpoint
+    _STATE_ARRAYS = ("u", "v", "du", "f", "f_int", "f_ext", "f_biot", "reaction")
+    _FACET_ARRAYS = ("history", "strain", "traction", "opening", "volumetric_strain")
+
+    def save_state(self) -> dict:
+        """The whole state at the current sync point, as plain arrays (copies)."""
+        st = self.state
+        out = {f"state_{k}": getattr(st, k).copy() for k in self._STATE_ARRAYS}
+        out.update({f"facets_{k}": getattr(self.facets, k).copy() for k in self._FACET_ARRAYS})
+        e = st.energies
+        out["scalars"] = np.array([st.t, st.step, e.external, e.internal, e.damping, e.kinetic,
+                                   e.elastic])
+        out["pressure_unit"] = self._pressure_unit.copy()
+        out["pressure_delta"] = self._pressure_delta.copy()
+        out["pressure_history"] = np.stack([self._pressure_history.times,
+                                            self._pressure_history.values])
+        out["ramp_history"] = np.stack([self._ramp_history.times, self._ramp_history.values])
+        if self._pressure_target is not None:
+            out["pressure_target"] = self._pressure_target.copy()
+        return out
+
+    def load_state(self, saved: dict) -> None:
+        """Go back to a state of :meth:`save_state` (arrays copied in place)."""
+        st = self.state
+        for k in self._STATE_ARRAYS:
+            np.copyto(getattr(st, k), saved[f"state_{k}"])
+        for k in self._FACET_ARRAYS:
+            np.copyto(getattr(self.facets, k), saved[f"facets_{k}"])
+        sc = np.asarray(saved["scalars"])
+        st.t, st.step = float(sc[0]), int(sc[1])
+        e = st.energies
+        e.external, e.internal, e.damping, e.kinetic, e.elastic = (float(x) for x in sc[2:])
+        ph, rh = np.asarray(saved["pressure_history"]), np.asarray(saved["ramp_history"])
+        self._set_pressure(np.array(saved["pressure_unit"]), np.array(saved["pressure_delta"]),
+                           History(rh[0].copy(), rh[1].copy()))
+        self._pressure_history = History(ph[0].copy(), ph[1].copy())
+        self._pressure_target = (np.array(saved["pressure_target"])
+                                 if "pressure_target" in saved else None)
+
     # ================================================================ the step
     def step(self, dt: float, record: bool = False) -> None:
         """One central-difference step of length ``dt`` (see :mod:`mech_solver.integrator`)."""
@@ -296,7 +364,8 @@ class MechSolver:
         w = np.empty((n, self._basis.shape[0]))
         for k, h in enumerate(self._histories):
             w[:, k] = h.value_at(times)
-        w[:, -1] = self._pressure_history.value_at(times)
+        w[:, -2] = self._pressure_history.value_at(times)
+        w[:, -1] = self._ramp_history.value_at(times)
         fs = self.facets
         en = self._energy
         e = st.energies
@@ -319,7 +388,8 @@ class MechSolver:
         w = self._weights
         for k, h in enumerate(self._histories):
             w[k] = h.value(t)
-        w[-1] = self._pressure_history.value(t)
+        w[-2] = self._pressure_history.value(t)
+        w[-1] = self._ramp_history.value(t)
         return w
 
     def external_forces(self, t: float, out: np.ndarray) -> None:
@@ -341,7 +411,9 @@ class MechSolver:
     # ================================================================ queries
     def current_pressure(self) -> np.ndarray:
         """Pore pressure acting on each tet now [Pa]."""
-        return self._pressure_unit * self._pressure_history.value(self.state.t)
+        t = self.state.t
+        return (self._pressure_unit * self._pressure_history.value(t)
+                + self._pressure_delta * self._ramp_history.value(t))
 
     def reactions(self) -> dict[str, np.ndarray]:
         """Support force and moment (6,) on each bc's node set [N, N m]."""

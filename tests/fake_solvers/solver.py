@@ -72,6 +72,10 @@ class FakeSolver:
         self.e_prev = np.zeros(n)
         self.e_in = np.zeros(n)
         self.p_in = np.zeros(n)
+        self.pa_prev = np.zeros(n)   # pressures the mech applied (fixed-stress lag)
+        self.pa_in = np.zeros(n)
+        self.beta = 0.0              # fixed-stress b^2/K_dr, 0 = off
+        self.pressure_ramp = False
         self.history = []
         self.progress = Progress(role, t_end=self.schedule.t_sim)
 
@@ -97,7 +101,23 @@ class FakeSolver:
             "counts": {"particles": self.k["n_particles"], "tets": self.n_tets,
                        "facets": self.k["n_facets"], "flow_elements": self.k["n_flow_elements"]},
             "biot_coefficient": self.k["b"],
+            "drained_bulk_modulus": self.k["K"],
         }
+
+    _STATE = ("p", "e", "e_prev", "e_in", "p_in", "pa_prev", "pa_in")
+
+    def save_state(self):
+        st = {k: getattr(self, k).copy() for k in self._STATE}
+        st["t_step"] = np.array([self.t, self.step])
+        return st
+
+    def load_state(self, st):
+        for k in self._STATE:
+            setattr(self, k, st[k].copy())
+        self.t, self.step = float(st["t_step"][0]), int(st["t_step"][1])
+
+    def set_fixed_stress(self, beta):
+        self.beta = beta
 
     def _update_mech(self):
         k = self.k
@@ -106,7 +126,8 @@ class FakeSolver:
     def fields_out(self):
         if self.role == "mech":
             w = np.full(self.k["n_facets"], self.k["crack_gain"] * float(self.e.mean()))
-            return {"crack_opening_normal": w, "volumetric_strain": self.e.copy()}
+            return {"crack_opening_normal": w, "volumetric_strain": self.e.copy(),
+                    "pressure_applied": self.p_in.copy()}
         return {"pressure": self.p.copy()}
 
     def fields_in(self, fields):
@@ -115,6 +136,8 @@ class FakeSolver:
         else:
             self.e_prev = self.e_in
             self.e_in = fields["volumetric_strain"].copy()
+            self.pa_prev = self.pa_in
+            self.pa_in = fields["pressure_applied"].copy()
 
     def advance_to(self, t_mech):
         self.step += 1
@@ -141,10 +164,13 @@ class FakeSolver:
             nsub = k["nsub"]
             dtf = kt * (t_mech - t0) / nsub
             de = (self.e_in - self.e_prev) / nsub   # ramp e_prev -> e_in
+            dpa = (self.pa_in - self.pa_prev) / nsub
+            fs = self.beta / k["S"]
             for _ in range(nsub):
-                # backward Euler of dp/dt = -(p - p_bc)/tau - (b/S) de/dt
-                self.p = (self.p + dtf / k["tau"] * k["p_bc"] - k["b"] / k["S"] * de) / (
-                    1.0 + dtf / k["tau"])
+                # backward Euler of dp/dt = -(p - p_bc)/tau - (b/S) de/dt, with the
+                # fixed-stress storage (beta/S)(dp - dp_applied) when beta > 0
+                self.p = ((1.0 + fs) * self.p + dtf / k["tau"] * k["p_bc"]
+                          - k["b"] / k["S"] * de + fs * dpa) / (1.0 + fs + dtf / k["tau"])
                 self.progress.update(step=self.step, t=self.t)
             self.t = t_mech + k["time_offset_flow"]
 

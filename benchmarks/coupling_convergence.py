@@ -1,0 +1,122 @@
+"""Coupled Terzaghi over refinements of the exchange interval and the damping, per scheme.
+
+Runs ``cases/terzaghi_mode{1,2}.toml`` (optionally coarsened to the CI mesh,
+20-40 mm aggregates) through ``mldpm-run`` for every combination of coupling
+scheme, ``n_sync`` and ``mass_damping`` factor asked for, and prints one row per
+run: the worst relative L2 pressure error over the output times (against
+Terzaghi, ``errors.json``), the worst settlement error, the final settlement,
+iterations per window, wall time and whether the run ended.
+
+    python benchmarks/coupling_convergence.py --mode 1 --mesh ci \\
+        --schemes jacobi,gs-fs,implicit --n-sync 50,199,796 --damping 1
+
+``--schemes`` entries: ``jacobi``, ``gs`` (plain explicit), ``jacobi-fs``,
+``gs-fs`` (fixed-stress), ``implicit`` (IQN-ILS), ``implicit-fs``,
+``implicit-aitken``, ``implicit-constant``. ``--damping`` multiplies the case's
+``mass_damping`` (1.6e4 1/s = 2x critical of the column's fundamental mode, so
+0.25 .. 2 spans 0.5x .. 4x critical). ``--json FILE`` also writes the rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+SCHEMES = {
+    "jacobi": 'scheme = "jacobi"',
+    "gs": 'scheme = "gauss-seidel"',
+    "jacobi-fs": 'scheme = "jacobi"\nstabilization = "fixed-stress"',
+    "gs-fs": 'scheme = "gauss-seidel"\nstabilization = "fixed-stress"',
+    "implicit": 'scheme = "implicit"\nacceleration = "iqn-ils"',
+    "implicit-fs": 'scheme = "implicit"\nacceleration = "iqn-ils"\nstabilization = "fixed-stress"',
+    "implicit-aitken": 'scheme = "implicit"\nacceleration = "aitken"',
+    "implicit-constant": 'scheme = "implicit"\nacceleration = "constant"',
+}
+
+
+def case_text(mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
+              extra: str = "") -> str:
+    text = (REPO / "cases" / f"terzaghi_mode{mode}.toml").read_text()
+    if "[sweep]" in text:
+        text = text[: text.index("[sweep]")]
+    if mesh == "ci":
+        text = text.replace("d_min = 0.010", "d_min = 0.020").replace("d_max = 0.020",
+                                                                        "d_max = 0.040")
+    # drop the case's own coupling order / stabilization / iteration keys
+    text = re.sub(r'(?m)^(scheme|stabilization|acceleration|tol|max_iterations|relaxation'
+                  r'|reuse|on_max_iterations|n_sync)\s*=.*$\n', "", text)
+    text = text.replace("[coupling]\n", f"[coupling]\n{SCHEMES[scheme]}\nn_sync = {n_sync}\n"
+                        f"{extra}", 1)
+    c = float(re.search(r"(?m)^mass_damping\s*=\s*([0-9.eE+-]+)", text).group(1))
+    text = re.sub(r"(?m)^mass_damping\s*=.*$", f"mass_damping = {c * damping:.6g}", text)
+    return text
+
+
+def run_one(tmp: Path, mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
+            extra: str = "", timeout: float = 3600) -> dict:
+    name = f"m{mode}-{mesh}-{scheme}-n{n_sync}-d{damping:g}"
+    case = tmp / f"{name}.toml"
+    case.write_text(case_text(mode, mesh, scheme, n_sync, damping, extra))
+    out = tmp / name
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    env.setdefault("MLDPM_CACHE", str(tmp / "cache"))
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+                          cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
+    wall = time.monotonic() - t0
+    row = {"mode": mode, "mesh": mesh, "scheme": scheme, "n_sync": n_sync, "damping": damping,
+           "exit_code": proc.returncode, "wall": wall, "dir": str(out)}
+    err_file = out / "errors.json"
+    if proc.returncode == 0 and err_file.exists():
+        err = json.loads(err_file.read_text())
+        row["p_err"] = max(t["pressure_rel_l2"] for t in err["times"])
+        row["u_err"] = max(t["settlement_rel_err"] for t in err["times"])
+        row["p_err_times"] = [t["pressure_rel_l2"] for t in err["times"]]
+        row["settlement"] = [t.get("settlement_sim") for t in err["times"]]
+        summ = json.loads((out / "summary.json").read_text())
+        row["coupling"] = summ.get("processes", {}).get("flow", {}).get("coupling") or {}
+    else:
+        row["error"] = (proc.stderr or "")[-400:]
+    return row
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--mode", type=int, default=1)
+    ap.add_argument("--mesh", default="ci", choices=("ci", "case"))
+    ap.add_argument("--schemes", default="jacobi,gs-fs,implicit")
+    ap.add_argument("--n-sync", default="50,199,796")
+    ap.add_argument("--damping", default="1")
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as td:
+        tmp = Path(td)
+        print(f"{'scheme':18s} {'n_sync':>6s} {'damp':>5s} {'p_err':>8s} {'u_err':>8s} "
+              f"{'it/win':>6s} {'wall':>7s}  status", flush=True)
+        for scheme in a.schemes.split(","):
+            for d in (float(x) for x in a.damping.split(",")):
+                for n in (int(x) for x in a.n_sync.split(",")):
+                    r = run_one(tmp, a.mode, a.mesh, scheme, n, d)
+                    rows.append(r)
+                    it = r.get("coupling", {}).get("iterations_mean", float("nan"))
+                    status = "ok" if "p_err" in r else f"FAILED ({r['exit_code']})"
+                    print(f"{scheme:18s} {n:6d} {d:5g} {r.get('p_err', float('nan')):8.4f} "
+                          f"{r.get('u_err', float('nan')):8.4f} {it:6.2f} {r['wall']:7.1f}  "
+                          f"{status}", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

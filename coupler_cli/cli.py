@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import fcntl
 import importlib
 import itertools
 import json
@@ -373,29 +374,45 @@ def _pid_alive(pid: int) -> bool:
 
 
 def claim_out_dir(out: Path) -> Path:
-    """Create ``out`` and lock it; a lock left by a dead run is taken over."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Create ``out`` and lock it; a lock left by a dead run is taken over.
+
+    The lock is a file naming the owner's pid. Claimers of one folder take turns
+    (``flock`` on the folder, held for the few system calls of the check), so that two
+    runs cannot both see "no lock" or both take over one stale lock; the pid is written
+    to a private file that is then renamed onto the lock, so a reader never finds the
+    lock without its pid (issue 13.4: read as pid 0, a dead run, it was taken twice).
+    """
+    out.mkdir(parents=True, exist_ok=True, mode=0o755)
     lock = out / LOCK_NAME
-    for _ in range(3):
+    tmp = out / f"{LOCK_NAME}.{os.getpid()}.tmp"
+    guard = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        fcntl.flock(guard, fcntl.LOCK_EX)
         try:
-            fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        except FileExistsError:
+            text = lock.read_text().strip()
+        except FileNotFoundError:
+            text = None
+        except OSError:
+            text = ""
+        if text is not None:
             try:
-                pid = int(lock.read_text().strip() or "0")
-            except (OSError, ValueError):
+                pid = int(text or "0")
+            except ValueError:
                 pid = 0
             if pid and pid != os.getpid() and _pid_alive(pid):
                 raise CaseError(
                     f"{out}: another mldpm-run (pid {pid}) is writing there; wait for it or "
                     "choose another --out"
-                ) from None
+                )
             _say(f"note: {out}: taking over a stale lock left by a dead run (pid {pid})")
-            lock.unlink(missing_ok=True)
-            continue
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         with os.fdopen(fd, "w") as f:
             f.write(str(os.getpid()))
-        return lock
-    raise CaseError(f"{out}: cannot take the lock {lock}")
+        os.replace(tmp, lock)
+    finally:
+        os.close(guard)  # releases the flock
+        tmp.unlink(missing_ok=True)
+    return lock
 
 
 def clean_stale_fifo_dirs(parent: str | None = None) -> int:

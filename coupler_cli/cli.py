@@ -99,6 +99,11 @@ def read_case_section(case: Case) -> tuple[str, str]:
     """``[case]``: name and mode."""
     sec = case.section("case", required=False)
     name = sec.get_str("name", Path(case.path).stem if case.path != "<string>" else "case")
+    # the default results folder is results/<name>: one plain folder name, never a path
+    if name in ("", ".", "..") or any(c in name for c in "/\\") or \
+            any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise sec.error("name", f"must be a plain folder name (no '/', '..', control "
+                        f"characters), got {name!r}; use --out for another place")
     sec.get_str("description", "")
     mode = sec.get_str("mode", "two-way", choices=MODES)
     sec.reject_unknown()
@@ -818,8 +823,12 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
         _say(f"error: {exc}")
         sys.exit(EXIT_CASE)
     if out is None:
-        name = case.data.get("case", {}).get("name") or Path(case_file).stem
-        out = Path("results") / str(name)
+        try:
+            name, _ = read_case_section(case)
+        except CaseError as exc:
+            _say(f"error: {exc}")
+            sys.exit(EXIT_CASE)
+        out = Path("results") / name
     modules = {"mech": mech_module, "flow": flow_module}
     if sweep:
         code = run_sweep(case, Path(out), modules, pythonpath)

@@ -35,7 +35,7 @@ def _log(msg: str) -> None:
 
 def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None) -> dict:
     """The body of ``mldpm-mech`` (also callable from Python and tests)."""
-    from ipc.case import Case
+    from ipc.case import Case, CaseError
     from ipc.progress import Progress
     from ipc.runner import run_coupled, run_standalone
     from ipc.schedule import Schedule
@@ -47,9 +47,12 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
     schedule = Schedule.from_case(case)
     t0 = time.monotonic()
     if mesh_path:
-        from mesh_gen.io import read_mesh
+        from mesh_gen.io import MeshFileError, read_mesh
 
-        mesh = read_mesh(mesh_path)
+        try:
+            mesh = read_mesh(mesh_path)
+        except MeshFileError as exc:  # damaged or foreign: the user's file, named
+            raise CaseError(f"--mesh {mesh_path}: {exc}") from None
     else:
         from mesh_gen.cache import mesh_for_case
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 
 from ipc.case import Case
@@ -41,8 +42,8 @@ def mesh_for_case(case: Case, cache_dir: str | Path | None = None,
     -------
     (Mesh, Path)
         The mesh and the cached mesh.h5 it lives in. A cached file that cannot be
-        read (other format version, corrupt) or whose stored parameters differ is
-        rebuilt and overwritten.
+        read (other format version, a dataset that fails its checksum) or whose stored
+        parameters differ is rebuilt and overwritten, with a note on stderr.
     """
     params = read_mesh_params(case)  # validates before any work or any file
     folder = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
@@ -54,8 +55,8 @@ def mesh_for_case(case: Case, cache_dir: str | Path | None = None,
                 if progress:
                     progress(f"reusing cached mesh {path}")
                 return mesh, path
-        except MeshFileError:
-            pass
+        except MeshFileError as exc:  # damaged, edited or of another version: make it anew
+            print(f"note: rebuilding the cached mesh: {exc}", file=sys.stderr, flush=True)
     if isinstance(params, DeckMeshParams):
         from mesh_gen.decks import import_deck
 

@@ -13,14 +13,20 @@ Layout (format version :data:`mesh_gen.mesh.MESH_FORMAT_VERSION`)::
     /face_sets/<name>     sorted boundary face ids
 
 Dataset names are the dataclass field names, so the layout follows ``mesh.py``.
-The reader checks the format tag and version, that every field is present with the
-shape the contract gives it, that ids are in range, and that the stored fingerprint
-matches the arrays; anything else is a :class:`MeshFileError` naming the file and
-the problem.
+Every dataset carries its own checksum (attribute ``sha256``: of its dtype, shape
+and bytes), written with it and verified on every read, so that an edited or
+damaged array (a scaled ``/facets/projected_area``, a zeroed block) is found and
+named (issue 13.2); the cost is measured by ``benchmarks/mesh_checksum.py``.
+
+The reader checks the format tag and version, the checksums, that every field is
+present with the shape the contract gives it, that ids are in range, and that the
+stored fingerprint matches the arrays; anything else is a :class:`MeshFileError`
+naming the file and the problem (:class:`MeshChecksumError` for a checksum).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import fields
@@ -70,6 +76,47 @@ class MeshFileError(ValueError):
     """The file is not a readable mesh.h5 of this format version."""
 
 
+class MeshChecksumError(MeshFileError):
+    """A dataset does not match the checksum written with it: the file is damaged."""
+
+    def __init__(self, msg: str, dataset: str):
+        super().__init__(msg)
+        #: the HDF5 path of the damaged dataset, e.g. "/facets/projected_area"
+        self.dataset = dataset
+
+
+CHECKSUM_ATTR = "sha256"
+
+
+def dataset_checksum(arr: np.ndarray) -> str:
+    """sha256 of an array's dtype, shape and bytes (C order) [hex]."""
+    a = np.ascontiguousarray(arr)
+    h = hashlib.sha256(f"{a.dtype.str}{a.shape}".encode())
+    h.update(a.reshape(-1).view(np.uint8) if a.size else b"")
+    return h.hexdigest()
+
+
+def _read_dataset(path: Path, h5, name: str) -> np.ndarray:
+    """The array at ``name``, verified against its stored checksum."""
+    try:
+        ds = h5[name]
+        arr = ds[()]
+        stored = ds.attrs.get(CHECKSUM_ATTR, None)
+    except (OSError, KeyError, RuntimeError) as exc:
+        raise MeshChecksumError(f"{path}: {name} cannot be read ({exc}); the file is damaged: "
+                                "regenerate it with mldpm-mesh", name) from None
+    if isinstance(stored, bytes):
+        stored = stored.decode()
+    if stored is None:
+        raise MeshChecksumError(f"{path}: {name} has no checksum; the file was not written by "
+                                "this version's writer or was edited: regenerate it with "
+                                "mldpm-mesh", name)
+    if dataset_checksum(arr) != stored:
+        raise MeshChecksumError(f"{path}: {name} does not match its checksum; the file is "
+                                "damaged or was edited: regenerate it with mldpm-mesh", name)
+    return arr
+
+
 def _json_default(o):
     if isinstance(o, np.integer):
         return int(o)
@@ -99,13 +146,18 @@ def write_mesh(mesh: Mesh, path: str | Path) -> Path:
             g = h5.create_group(gname)
             part = getattr(mesh, gname)
             for f in fields(part):
-                g.create_dataset(f.name, data=getattr(part, f.name))
+                _write_dataset(g, f.name, getattr(part, f.name))
         for gname in ("node_sets", "face_sets"):
             g = h5.create_group(gname)
             for name, ids in getattr(mesh, gname).items():
-                g.create_dataset(name, data=np.asarray(ids, dtype=np.int64))
+                _write_dataset(g, name, np.asarray(ids, dtype=np.int64))
     os.replace(tmp, path)
     return path
+
+
+def _write_dataset(group, name: str, arr) -> None:
+    ds = group.create_dataset(name, data=arr)
+    ds.attrs[CHECKSUM_ATTR] = dataset_checksum(np.asarray(arr))
 
 
 def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
@@ -115,7 +167,8 @@ def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
     ------
     MeshFileError
         Not found, not HDF5, another format or version, missing or misshaped arrays,
-        ids out of range, or a fingerprint that does not match the arrays.
+        ids out of range, or a fingerprint that does not match the arrays;
+        :class:`MeshChecksumError` (naming the dataset) for a damaged array.
     """
     path = Path(path)
     if not path.is_file():
@@ -145,7 +198,7 @@ def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
             for f in fields(cls):
                 if f.name not in g:
                     raise MeshFileError(f"{path}: missing dataset /{gname}/{f.name}")
-                kwargs[f.name] = g[f.name][()]
+                kwargs[f.name] = _read_dataset(path, h5, f"/{gname}/{f.name}")
             lead = kwargs[_LEADING_FIELD[gname]].shape[0]
             sizes[gname] = lead
             for name, trailing in TRAILING[gname].items():
@@ -158,7 +211,8 @@ def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
             parts[gname] = cls(**kwargs)
         sets = {}
         for gname in ("node_sets", "face_sets"):
-            sets[gname] = {k: v[()] for k, v in h5[gname].items()} if gname in h5 else {}
+            sets[gname] = {k: _read_dataset(path, h5, f"/{gname}/{k}") for k in h5[gname]} \
+                if gname in h5 else {}
         metadata = json.loads(h5.attrs.get("metadata", "{}"))
         fingerprint = h5.attrs.get("fingerprint", "")
         if isinstance(fingerprint, bytes):

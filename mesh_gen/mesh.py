@@ -34,7 +34,8 @@ import numpy as np
 
 INDEX = np.int64
 REAL = np.float64
-MESH_FORMAT_VERSION = 1
+#: 2: every dataset carries the sha256 of its dtype, shape and bytes (mesh_gen.io)
+MESH_FORMAT_VERSION = 2
 
 
 def _fix(obj) -> None:

@@ -24,7 +24,7 @@ from ipc.case import Case
 from mesh_gen import build_mesh, mass_properties, mesh_from_nodes, read_mesh, write_mesh
 from mesh_gen.cache import mesh_for_case
 from mesh_gen.cli import main
-from mesh_gen.io import MeshFileError
+from mesh_gen.io import CHECKSUM_ATTR, MeshFileError, dataset_checksum
 from mesh_gen.xdmf import write_xdmf
 
 COARSE = """
@@ -71,14 +71,25 @@ def _corrupt(path: Path, action) -> None:
         action(h5)
 
 
+def _restamped(h5, name, edit):
+    """Edit a dataset and give it a matching checksum (tests the checks behind it)."""
+    edit(h5)
+    h5[name].attrs[CHECKSUM_ATTR] = dataset_checksum(h5[name][()])
+
+
 @pytest.mark.parametrize("action,pattern", [
     (lambda h: h.attrs.__setitem__("format_version", 99), "format version 99"),
     (lambda h: h.attrs.__setitem__("format", "something"), "not an M-LDPM mesh file"),
     (lambda h: h["facets"].__delitem__("area"), "missing dataset /facets/area"),
-    (lambda h: (h["tets"].__delitem__("volume"), h["tets"].create_dataset("volume", data=[1.0])),
+    (lambda h: _restamped(h, "tets/volume", lambda h: (
+        h["tets"].__delitem__("volume"), h["tets"].create_dataset("volume", data=[1.0]))),
      "/tets/volume has shape"),
-    (lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6), "ids outside"),
-    (lambda h: h["particles/coords"].__setitem__((0, 0), 0.123), "fingerprint"),
+    (lambda h: _restamped(h, "tets/nodes", lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6)),
+     "ids outside"),
+    (lambda h: _restamped(h, "particles/coords",
+                          lambda h: h["particles/coords"].__setitem__((0, 0), 0.123)),
+     "fingerprint"),
+    (lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6), "/tets/nodes does not match its checksum"),
 ])
 def test_reader_refuses_bad_files(written, action, pattern):
     _corrupt(written, action)

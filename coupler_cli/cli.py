@@ -37,6 +37,7 @@ import itertools
 import json
 import os
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -61,6 +62,7 @@ from ipc.errors import (
     EXIT_PEER_ABORT,
 )
 from ipc.schedule import Schedule
+from mesh_gen.io import make_dirs
 
 from . import post as _post
 from . import tomlwrite
@@ -378,6 +380,15 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def restrict_umask() -> int:
+    """Never make world-writable files (issue 13.10: with umask 000 the results, the
+    run folder and the mesh cache were): add o-w to the umask of this process and
+    so of the solvers it starts; returns the previous umask."""
+    old = os.umask(0o022)
+    os.umask(old | 0o002)
+    return old
+
+
 def claim_out_dir(out: Path) -> Path:
     """Create ``out`` and lock it; a lock left by a dead run is taken over.
 
@@ -387,7 +398,7 @@ def claim_out_dir(out: Path) -> Path:
     to a private file that is then renamed onto the lock, so a reader never finds the
     lock without its pid (issue 13.4: read as pid 0, a dead run, it was taken twice).
     """
-    out.mkdir(parents=True, exist_ok=True, mode=0o755)
+    make_dirs(out)
     lock = out / LOCK_NAME
     tmp = out / f"{LOCK_NAME}.{os.getpid()}.tmp"
     guard = os.open(out, os.O_RDONLY | os.O_DIRECTORY)
@@ -431,21 +442,21 @@ def clean_stale_fifo_dirs(parent: str | None = None) -> int:
     for d in entries:
         owner = d / "owner.pid"
         try:
-            if d.stat().st_uid != os.getuid():
+            st = d.lstat()  # a symlink planted by another user is never followed
+            if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid():
                 continue
             pid = int(owner.read_text().strip())
         except (OSError, ValueError):
             # no owner file: old enough to be stale?
             try:
-                if time.time() - d.stat().st_mtime < 3600:
+                if time.time() - d.lstat().st_mtime < 3600:
                     continue
             except OSError:
                 continue
             pid = 0
         if pid and _pid_alive(pid):
             continue
-        owner.unlink(missing_ok=True)
-        remove_fifo_dir(d)
+        remove_fifo_dir(d, also=("owner.pid",))
         n += 1
     return n
 
@@ -579,8 +590,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
         for c in children:
             c.close()
         if fifo_dir is not None:
-            (fifo_dir / "owner.pid").unlink(missing_ok=True)
-            remove_fifo_dir(fifo_dir)
+            remove_fifo_dir(fifo_dir, also=("owner.pid",))
         summary["exit_code"] = code
         summary["status"] = EXIT_NAMES.get(code, "error")
         summary["wall"] = time.monotonic() - t0
@@ -817,6 +827,7 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
     for p in pythonpath:
         if p not in sys.path:
             sys.path.insert(0, p)
+    restrict_umask()
     try:
         case = Case.load(case_file)
     except CaseError as exc:

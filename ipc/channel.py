@@ -77,17 +77,34 @@ def make_fifo_dir(parent: str | Path | None = None, prefix: str = "mldpm-ipc-") 
     return d
 
 
-def remove_fifo_dir(d: str | Path) -> None:
-    """Remove the FIFOs and their directory (ignores what is already gone)."""
+def remove_fifo_dir(d: str | Path, also: tuple[str, ...] = ()) -> None:
+    """Remove the FIFOs, the regular files named in ``also`` and their directory
+    (ignores what is already gone).
+
+    Never follows a symlink (issue 13.9: one planted in the temp folder made the
+    stale clean-up delete files in its target): ``d`` is opened with ``O_NOFOLLOW``
+    and its entries removed relative to that descriptor, each only if it is what it
+    should be (a FIFO, a regular file) and not a link.
+    """
     d = Path(d)
-    for role in ROLES:
-        try:
-            fifo_paths(d, role)[0].unlink()
-        except FileNotFoundError:
-            pass
+    try:
+        dfd = os.open(d, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC)
+    except OSError:  # gone, or a symlink / not a directory: not ours to empty
+        return
+    try:
+        wanted = [(fifo_paths(d, role)[0].name, stat.S_ISFIFO) for role in ROLES]
+        wanted += [(name, stat.S_ISREG) for name in also]
+        for name, is_kind in wanted:
+            try:
+                if is_kind(os.stat(name, dir_fd=dfd, follow_symlinks=False).st_mode):
+                    os.unlink(name, dir_fd=dfd)
+            except OSError:
+                pass
+    finally:
+        os.close(dfd)
     try:
         d.rmdir()
-    except (FileNotFoundError, OSError):
+    except OSError:
         pass
 
 
@@ -203,6 +220,10 @@ class FifoChannel(_Base):
         """Open both ends (see module doc); returns once the peer is connected."""
         t = self.timeouts
         deadline = time.monotonic() + t.open
+        if not self.fifo_dir.is_dir():
+            raise IpcError(f"{self.role}: the FIFO folder {self.fifo_dir} does not exist or is "
+                           "not a folder; --coupled takes the folder mldpm-run makes (run the "
+                           "case with mldpm-run, or make the folder, mode 0700, for both)")
         for p in (self.tx_path, self.rx_path):
             _ensure_fifo(p)
         self._rfd = os.open(self.rx_path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)

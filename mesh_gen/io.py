@@ -133,7 +133,7 @@ def write_mesh(mesh: Mesh, path: str | Path) -> Path:
     """Write ``mesh`` to ``path`` (HDF5). Written to a temporary name and renamed,
     so a reader never sees a half-written file."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_dirs(path.parent)
     tmp = path.with_name(f"{path.name}.{os.getpid()}.part")
     with h5py.File(tmp, "w") as h5:
         h5.attrs["format"] = FORMAT_TAG
@@ -151,8 +151,25 @@ def write_mesh(mesh: Mesh, path: str | Path) -> Path:
             g = h5.create_group(gname)
             for name, ids in getattr(mesh, gname).items():
                 _write_dataset(g, name, np.asarray(ids, dtype=np.int64))
+    os.chmod(tmp, os.stat(tmp).st_mode & 0o755)  # never group/world-writable, whatever the umask
     os.replace(tmp, path)
     return path
+
+
+def make_dirs(folder: str | Path, mode: int = 0o755) -> None:
+    """``mkdir -p`` giving every folder it makes ``mode`` (under the umask): with
+    ``Path.mkdir(parents=True)`` the parents get the umask's mode, 0777 under umask 000."""
+    folder = Path(folder)
+    missing = []
+    while not folder.is_dir():
+        missing.append(folder)
+        folder = folder.parent
+    for d in reversed(missing):
+        try:
+            d.mkdir(mode=mode)
+        except FileExistsError:
+            if not d.is_dir():
+                raise
 
 
 def _write_dataset(group, name: str, arr) -> None:

@@ -50,3 +50,80 @@ def test_plain_case_name_still_names_the_results_folder(tmp_path):
                        env=ENV, capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     assert (tmp_path / "results" / "plain-name_1.2" / "summary.json").is_file()
+
+
+def test_stale_fifo_clean_up_does_not_follow_a_planted_symlink(tmp_path):
+    """Another user's symlink ``mldpm-ipc-x -> victim`` in the temp folder: the victim's
+    files (named like our FIFOs and owner file) must survive."""
+    from coupler_cli import cli
+
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    for name in ("mech_to_flow", "flow_to_mech", "owner.pid"):
+        (victim / name).write_text("precious")
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    (temp / f"{cli.FIFO_PREFIX}planted").symlink_to(victim)
+    old = os.stat(victim).st_mtime
+    os.utime(victim, (old - 7200, old - 7200))  # "old enough to be stale"
+    cli.clean_stale_fifo_dirs(str(temp))
+    assert sorted(p.name for p in victim.iterdir()) == ["flow_to_mech", "mech_to_flow",
+                                                          "owner.pid"]
+    assert (temp / f"{cli.FIFO_PREFIX}planted").is_symlink()
+
+
+def test_remove_fifo_dir_removes_only_fifos_and_never_through_a_link(tmp_path):
+    from ipc.channel import make_fifo_dir, remove_fifo_dir
+
+    d = make_fifo_dir(parent=tmp_path)
+    (d / "owner.pid").write_text("1")
+    remove_fifo_dir(d, also=("owner.pid",))
+    assert not d.exists()
+    # a regular file where a FIFO should be is not ours: kept (and so is the folder)
+    d = tmp_path / "fake"
+    d.mkdir()
+    (d / "mech_to_flow").write_text("precious")
+    remove_fifo_dir(d)
+    assert (d / "mech_to_flow").read_text() == "precious"
+
+
+def test_coupled_with_a_missing_folder_names_it(tmp_path):
+    case = _fake_case(tmp_path / "case.toml", '"x"')
+    missing = tmp_path / "no-such-fifo-dir"
+    p = subprocess.run([sys.executable, "-m", "fake_solvers.mech", str(case), "--coupled",
+                        str(missing)], env=ENV, capture_output=True, text=True, timeout=60)
+    assert p.returncode != 0
+    assert str(missing) in p.stderr and "does not exist" in p.stderr, p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def _world_writable(root: Path) -> list[str]:
+    return [str(p) for p in [root, *root.rglob("*")]
+            if not p.is_symlink() and os.lstat(p).st_mode & 0o002]
+
+
+def test_umask_000_makes_nothing_world_writable(tmp_path):
+    case = _fake_case(tmp_path / "case.toml", '"u"')
+    out = tmp_path / "deep" / "er" / "out"
+    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out),
+                        *FAKES], env=ENV, capture_output=True, text=True, timeout=60,
+                       preexec_fn=lambda: os.umask(0))
+    assert p.returncode == 0, p.stderr
+    assert (out / "summary.json").is_file()
+    assert _world_writable(tmp_path / "deep") == []
+
+
+def test_mesh_cache_under_umask_000_is_not_world_writable(tmp_path):
+    from ipc.case import Case
+    from mesh_gen.cache import mesh_for_case
+
+    case = Case.from_text('[mesh]\ngeometry = "prism"\nseed = 3\nsize = [0.3, 0.1, 0.1]\n'
+                          '[mesh.aggregates]\nd_min = 0.02\nd_max = 0.04\n'
+                          'volume_fraction = 0.5\n')
+    old = os.umask(0)
+    try:
+        _, path = mesh_for_case(case, cache_dir=tmp_path / "cache" / "mldpm")
+    finally:
+        os.umask(old)
+    assert path.is_file()
+    assert _world_writable(tmp_path / "cache") == []

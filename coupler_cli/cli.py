@@ -380,6 +380,20 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a private file beside ``path``, then rename it onto ``path``: a
+    reader (or a full disk, issue 13.5) never leaves ``path`` empty or half written."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def restrict_umask() -> int:
     """Never make world-writable files (issue 13.10: with umask 000 the results, the
     run folder and the mesh cache were): add o-w to the umask of this process and
@@ -531,6 +545,9 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
     except CaseError as exc:
         _say(f"error: {exc}")
         return EXIT_CASE
+    except OSError as exc:  # a full disk, a folder we may not write
+        _say(f"error: {out}: cannot make or lock the results folder: {exc.strerror or exc}")
+        return EXIT_FAILED
     summary: dict = {
         "case": plan.name, "case_path": case.path, "mode": plan.mode,
         "scheme": plan.schedule.scheme, "n_sync": plan.schedule.n_steps,
@@ -606,9 +623,9 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
         summary["wait_share"] = {c.role: c.summary.get("wait_share") for c in children
                                  if c.summary.get("wait_share") is not None}
         try:
-            (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-        except OSError:
-            pass
+            write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
+        except OSError as exc:  # a full disk: say so; a previous summary stays whole
+            _say(f"error: cannot write {out / 'summary.json'}: {exc.strerror or exc}")
         lock.unlink(missing_ok=True)
     shares = [f"{c.role} {100 * c.summary['wait_share']:.1f}% "
               f"({c.summary.get('wait', 0.0):.2f} of {c.summary.get('wall', 0.0):.2f} s)"
@@ -841,10 +858,14 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
             sys.exit(EXIT_CASE)
         out = Path("results") / name
     modules = {"mech": mech_module, "flow": flow_module}
-    if sweep:
-        code = run_sweep(case, Path(out), modules, pythonpath)
-    else:
-        code = run_case(case, Path(out), modules, pythonpath)
+    try:
+        if sweep:
+            code = run_sweep(case, Path(out), modules, pythonpath)
+        else:
+            code = run_case(case, Path(out), modules, pythonpath)
+    except OSError as exc:  # a full disk outside what run_case reports itself
+        _say(f"error: {exc.filename or out}: {exc.strerror or exc}")
+        code = EXIT_FAILED
     sys.exit(code)
 
 

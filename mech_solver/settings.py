@@ -223,8 +223,9 @@ def _components(sec: Section) -> tuple[int, ...]:
         raise sec.error("components", "must be a non-empty list such as [\"ux\", \"uz\"]")
     comps: list[int] = []
     for c in raw:
-        names = COMPONENT_GROUPS.get(c, (c,)) if isinstance(c, str) else (c,)
-        for n in names:
+        if not isinstance(c, str):  # a list or table is unhashable: name it, do not crash
+            raise sec.error("components", f"entries must be names such as \"ux\", got {c!r}")
+        for n in COMPONENT_GROUPS.get(c, (c,)):
             if n not in COMPONENTS:
                 raise sec.error("components", f"unknown component {n!r}; use ux uy uz rx ry rz "
                                               f"(or u, r, all)")

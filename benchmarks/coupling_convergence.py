@@ -97,10 +97,12 @@ def main(argv=None) -> int:
     ap.add_argument("--n-sync", default="50,199,796")
     ap.add_argument("--damping", default="1")
     ap.add_argument("--json")
+    ap.add_argument("--keep", help="run in this folder and keep the results")
     a = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as td:
-        tmp = Path(td)
+        tmp = Path(a.keep or td)
+        tmp.mkdir(parents=True, exist_ok=True)
         print(f"{'scheme':18s} {'n_sync':>6s} {'damp':>5s} {'p_err':>8s} {'u_err':>8s} "
               f"{'it/win':>6s} {'wall':>7s}  status", flush=True)
         for scheme in a.schemes.split(","):

@@ -141,7 +141,7 @@ class FlowModel:
         """Switch the fixed-stress storage ``beta V_i`` on (``beta`` [1/Pa], per tet or one)."""
         n = self.geom.n_tets
         beta = np.broadcast_to(np.asarray(beta, dtype=np.float64), (n,))
-        self.fixed_stress = np.ascontiguousarray(beta * self.geom.node_volume()[:n])
+        self.fixed_stress = np.ascontiguousarray(beta * self.geom.node_volume[:n])
         self.matrix_changed()
 
     def _add_fixed_stress(self, ws: dict, p: np.ndarray, step: StepInputs) -> None:

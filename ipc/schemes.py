@@ -40,6 +40,12 @@ from .errors import IpcError, ProtocolError
 from .schedule import Schedule
 
 
+#: RMS below which a mechanical field counts as zero in the window's change test:
+#: an elastic lattice's openings are round-off (~1e-20 m), whose relative change is
+#: O(1); 1e-8 m (10 nm) of crack conducts ~1e-24 m^3/s per metre, nothing [m], [-]
+MECH_FIELD_FLOOR = {"crack_opening_normal": 1e-8, "volumetric_strain": 1e-9}
+
+
 class CouplingNotConverged(IpcError):
     """A window of the implicit scheme hit max_iterations (``on_max_iterations = "error"``)."""
 
@@ -227,7 +233,8 @@ class ImplicitSerial(GaussSeidel):
             return 0.0
         worst = 0.0
         for name, a in self._m_prev.items():
-            scale = float(np.linalg.norm(a))
+            floor = MECH_FIELD_FLOOR.get(name, 0.0) * np.sqrt(a.size)
+            scale = max(float(np.linalg.norm(a)), floor)
             d = float(np.linalg.norm(a - prev[name]))
             if scale > 0.0:
                 worst = max(worst, d / scale)

@@ -39,7 +39,6 @@ from .acceleration import make_acceleration
 from .errors import IpcError, ProtocolError
 from .schedule import Schedule
 
-
 #: RMS below which a mechanical field counts as zero in the window's change test:
 #: an elastic lattice's openings are round-off (~1e-20 m), whose relative change is
 #: O(1); 1e-8 m (10 nm) of crack conducts ~1e-24 m^3/s per metre, nothing [m], [-]

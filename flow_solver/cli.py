@@ -27,7 +27,8 @@ def _say(msg: str) -> None:
     sys.stderr.flush()
 
 
-def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None) -> int:
+def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None,
+        resume_from: int | None = None) -> int:
     from ipc.runner import run_coupled, run_standalone
     from ipc.schedule import Schedule
 
@@ -55,7 +56,8 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
              f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
              f"variant {solver.cfg.variant}; output {out_dir}")
         if coupled:
-            summary = run_coupled(solver, schedule, Path(coupled), "flow")
+            summary = run_coupled(solver, schedule, Path(coupled), "flow",
+                                      resume_from=resume_from)
         else:
             summary = run_standalone(solver, schedule)
     except CaseError as exc:
@@ -83,9 +85,11 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
               help="output folder (default: out/<case name>)")
 @click.option("--coupled", type=click.Path(file_okay=False), default=None,
               help="FIFO folder of a two-way run (set by mldpm-run)")
-def main(case_file, mesh_path, out, coupled):
+@click.option("--resume-from", type=int, default=None,
+              help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume)")
+def main(case_file, mesh_path, out, coupled, resume_from):
     """Run the Flow Lattice Model of CASE (TOML, SI units)."""
-    sys.exit(run(case_file, mesh_path, out, coupled))
+    sys.exit(run(case_file, mesh_path, out, coupled, resume_from))
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -119,6 +119,15 @@ class FlowWriter:
         self.times.append(t_mech)
         self._write_xdmf()
 
+    def resume_frames(self, old_path: Path, n_frames: int) -> None:
+        """Take the first ``n_frames`` frames of an earlier ``flow.h5`` (a resumed run)."""
+        from ipc.checkpoint import carry_frames
+
+        carry_frames(Path(old_path), self.h5, n_frames)
+        self.times = [float(t) for t in self.h5["frames/time"][:]]
+        if self.times:
+            self._write_xdmf()
+
     def _write_xdmf(self) -> None:
         h5name = self.path.name
         n, nt = self.n_nodes, len(self.times)

@@ -61,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import checkpoint
 from . import progress as _progress
 from .channel import FifoChannel, peer_of
 from .contract import FLOW_TO_MECH, MECH_TO_FLOW
@@ -78,7 +79,7 @@ from .wire import PROTOCOL_VERSION, Message
 
 #: handshake keys compared exactly (after the solver's info and the schedule)
 _COMPARED = ("protocol_version", "mesh_fingerprint", "counts", "k_time", "scheme",
-             "sync_times", "biot_coefficient", "coupling")
+             "sync_times", "biot_coefficient", "coupling", "resume_from")
 #: which count sizes each wire field
 FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "pressure": "tets",
                "pressure_applied": "tets"}
@@ -137,7 +138,8 @@ def _safe_finalize(solver) -> None:
 
 
 # ---------------------------------------------------------------------- coupled
-def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str) -> dict:
+def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str,
+                resume_from: int | None = None) -> dict:
     """Run one side of a coupled run over the FIFOs in ``fifo_dir``.
 
     Opens the channel (timeouts from the schedule), then :func:`couple`.
@@ -152,7 +154,7 @@ def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str) -> dict:
         _log(f"[{role}] opening channel {fifo_dir} (waiting up to "
              f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)")
         chan.open()
-        return couple(solver, schedule, chan)
+        return couple(solver, schedule, chan, resume_from=resume_from)
     finally:
         _restore_sigterm(old)
 
@@ -323,8 +325,11 @@ def _dict_diffs(prefix: str, a: dict, b: dict, role: str, peer: str) -> list[str
     return out
 
 
-def couple(solver, schedule: Schedule, chan) -> dict:
+def couple(solver, schedule: Schedule, chan, resume_from: int | None = None) -> dict:
     """The coupling loop of one side over an open channel (FIFO or memory).
+
+    With ``resume_from`` the run restarts from the checkpoint of that sync point
+    (:mod:`ipc.checkpoint`) in the solver's results folder.
 
     Returns
     -------
@@ -341,8 +346,10 @@ def couple(solver, schedule: Schedule, chan) -> dict:
     finalized = False
     try:
         _log(f"[{role}] {schedule.describe()}")
+        restart = _Restart(solver, schedule, role, resume_from)
         # ---- init sync point
         mine = hello_info(solver.initialize(), schedule, role)
+        mine["resume_from"] = resume_from
         chan.send(Message("hello", 0, 0.0, meta=mine))
         theirs = sync.recv("hello", 0).meta
         diffs = compare_hello(mine, theirs, role)
@@ -354,14 +361,16 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         sync.counts = dict(mine.get("counts") or theirs.get("counts") or {})
         _log(f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
              f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}")
-        if schedule.is_output(0):
-            solver.write_output()
-
         _setup_stabilization(solver, schedule, mine, theirs, role)
         scheme = make_scheme(solver, schedule, sync, _log)
         n = schedule.n_steps
         # ---- the participant loop (preCICE adapter shape), the same for every scheme
-        scheme.initialize()
+        if restart.resuming:
+            restart.restore(scheme)
+        else:
+            if schedule.is_output(0):
+                solver.write_output()
+            scheme.initialize()
         while scheme.ongoing:
             scheme.begin_window()
             step = scheme.k
@@ -371,6 +380,7 @@ def couple(solver, schedule: Schedule, chan) -> dict:
             if scheme.advance_coupling():
                 if schedule.is_output(scheme.k):
                     solver.write_output()
+                restart.after_window(scheme)
                 _report(prog, sync, scheme, schedule)
 
         # ---- final
@@ -384,6 +394,7 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         wall = time.monotonic() - t0
         out = {"role": role, "mode": "coupled", "scheme": schedule.scheme, "steps": n,
                "stabilization": schedule.stabilization, "coupling": scheme.stats(),
+               "checkpoints": restart.stats(),
                "wall": wall, "wait": sync.wait,
                "wait_share": sync.wait / wall if wall > 0 else 0.0,
                "bytes_sent": chan.bytes_sent, "bytes_received": chan.bytes_received,
@@ -406,6 +417,65 @@ def couple(solver, schedule: Schedule, chan) -> dict:
         raise
     finally:
         _progress.set_watchdog(None)
+
+
+class _Restart:
+    """The participant's restart checkpoints (:mod:`ipc.checkpoint`): write every
+    ``checkpoint_every`` windows, or restore from ``resume_from``."""
+
+    def __init__(self, solver, schedule: Schedule, role: str, resume_from: int | None):
+        self.solver, self.schedule, self.role = solver, schedule, role
+        out = getattr(solver, "out_dir", None)
+        self.folder = Path(out) / "checkpoint" if out is not None else None
+        self.case_text = getattr(getattr(solver, "case", None), "text", "") or ""
+        self.resuming = resume_from is not None
+        self.k = resume_from
+        self.seconds, self.count, self.bytes = 0.0, 0, 0
+        if not self.resuming:
+            return
+        if self.folder is None:
+            raise ValueError(f"{role}: resume needs the run's results folder")
+        self.state, self.scheme_state, attrs = checkpoint.read(self.folder, role, resume_from)
+        if attrs.get("case_sha256") != checkpoint.case_digest(self.case_text):
+            raise HandshakeMismatch(f"{role}: the case differs from the one checkpointed at "
+                                    f"sync point {resume_from}; refusing to resume")
+        self.frames = int(attrs.get("frames", 0))
+        # the fresh writer of initialize() takes the frames up to the checkpoint
+        self.old_results = None
+        writer_path = Path(out) / f"{role}.h5"
+        if writer_path.exists():
+            self.old_results = writer_path.with_name(writer_path.name + ".before-resume")
+            os.replace(writer_path, self.old_results)
+
+    def restore(self, scheme) -> None:
+        self.solver.load_state(self.state)
+        scheme.load_state(self.scheme_state)
+        writer = getattr(self.solver, "writer", None)
+        if writer is not None and self.old_results is not None:
+            writer.resume_frames(self.old_results, self.frames)
+            self.old_results.unlink(missing_ok=True)
+        if hasattr(self.solver, "_n_frames"):
+            self.solver._n_frames = self.frames
+        _log(f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
+             f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)")
+
+    def after_window(self, scheme) -> None:
+        every = self.schedule.checkpoint_every
+        if not every or self.folder is None or scheme.k % every or \
+                scheme.k >= self.schedule.n_steps:
+            return
+        t0 = time.monotonic()
+        writer = getattr(self.solver, "writer", None)
+        frames = len(writer.times) if writer is not None else 0
+        _, size = checkpoint.write(self.folder, self.role, scheme.k, self.schedule.time(scheme.k),
+                                   self.solver.save_state(), scheme.state(), frames,
+                                   self.case_text)
+        self.seconds += time.monotonic() - t0
+        self.count += 1
+        self.bytes = size
+
+    def stats(self) -> dict:
+        return {"count": self.count, "seconds": self.seconds, "bytes_each": self.bytes}
 
 
 def _report(prog, sync: _Sync, scheme, schedule: Schedule) -> None:

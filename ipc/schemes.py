@@ -87,12 +87,19 @@ class _Scheme:
                 "windows_not_converged": len(self.not_converged)}
 
     def state(self) -> dict:
-        """What a restart checkpoint needs of the scheme."""
-        return {"k": np.array([self.k]), "iterations": np.asarray(self.iterations, dtype=np.int64)}
+        """What a restart checkpoint needs of the scheme (at a window's end)."""
+        st = {"k": np.array([self.k]), "iterations": np.asarray(self.iterations, dtype=np.int64)}
+        for name, a in (self._pending or {}).items():
+            st[f"pending_{name}"] = np.asarray(a)
+        return st
 
     def load_state(self, st: dict) -> None:
+        """Continue after the window of a :meth:`state` (instead of :meth:`initialize`)."""
         self.k = int(np.asarray(st["k"])[0])
         self.iterations = [int(x) for x in np.asarray(st["iterations"])]
+        pending = {k[len("pending_"):]: np.array(v) for k, v in st.items()
+                   if k.startswith("pending_")}
+        self._pending = pending or None
 
 
 class Jacobi(_Scheme):
@@ -267,6 +274,8 @@ class ImplicitSerial(GaussSeidel):
 
     def load_state(self, st: dict) -> None:
         super().load_state(st)
+        if self.role == "mech":
+            self.solver.pressure_ramp = True
         self.acceleration.load_state({k[len("acceleration_"):]: v for k, v in st.items()
                                       if k.startswith("acceleration_")})
 

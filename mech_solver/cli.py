@@ -33,7 +33,8 @@ def _log(msg: str) -> None:
         pass
 
 
-def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None) -> dict:
+def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None,
+        resume_from: int | None = None) -> dict:
     """The body of ``mldpm-mech`` (also callable from Python and tests)."""
     from ipc.case import Case, CaseError
     from ipc.progress import Progress
@@ -66,7 +67,7 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
          f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
          f"; results in {out_dir}/mech.h5")
     if coupled:
-        result = run_coupled(solver, schedule, Path(coupled), "mech")
+        result = run_coupled(solver, schedule, Path(coupled), "mech", resume_from=resume_from)
     else:
         result = run_standalone(solver, schedule)
     s = result.get("solver", {}) if isinstance(result, dict) else {}
@@ -88,11 +89,13 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
               help="output directory for mech.h5 / mech.xdmf (default: CASE-out).")
 @click.option("--coupled", type=click.Path(file_okay=False), default=None,
               help="FIFO directory of a coupled run (set by mldpm-run).")
-def main(case, mesh_path, out, coupled):
+@click.option("--resume-from", type=int, default=None,
+              help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume).")
+def main(case, mesh_path, out, coupled, resume_from):
     """Run the explicit LDPM of CASE (a TOML case file)."""
     from ipc.runner import main_guard
 
-    sys.exit(main_guard(lambda: run(case, mesh_path, out, coupled)))
+    sys.exit(main_guard(lambda: run(case, mesh_path, out, coupled, resume_from)))
 
 
 if __name__ == "__main__":  # pragma: no cover

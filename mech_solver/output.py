@@ -153,6 +153,15 @@ class MechWriter:
         if self.xdmf:
             self.write_xdmf()
 
+    def resume_frames(self, old_path: Path, n_frames: int) -> None:
+        """Take the first ``n_frames`` frames of an earlier ``mech.h5`` (a resumed run)."""
+        from ipc.checkpoint import carry_frames
+
+        carry_frames(Path(old_path), self.h5, n_frames)
+        self.times = [float(t) for t in self.h5["time"][:]]
+        if self.xdmf and self.times:
+            self.write_xdmf()
+
     def write_xdmf(self) -> None:
         """mech.xdmf: two temporal collections over mech.h5, no data copied.
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import difflib
 import fcntl
 import importlib
 import itertools
@@ -527,9 +528,40 @@ class _Interrupt:
             signal.signal(s, h)
 
 
+def resume_point(case: Case, out: Path) -> int:
+    """The sync point ``mldpm-run --resume`` restarts ``out`` from; CaseError if it cannot.
+
+    The run folder's ``case.toml`` must be the case given now, line for line (a
+    changed case is refused with the changed lines), and both solvers must have a
+    complete checkpoint of one sync point (:func:`ipc.checkpoint.latest_common`)."""
+    from ipc import checkpoint
+
+    old_file = out / "case.toml"
+    if not old_file.exists():
+        raise CaseError(f"--resume {out}: no case.toml there, so it is not a run folder of "
+                        "mldpm-run; give the folder the run wrote")
+    old = old_file.read_text()
+    new = case.text or tomlwrite.dumps(case.data)
+    if old != new:
+        diff = [ln for ln in difflib.unified_diff(old.splitlines(), new.splitlines(),
+                                                  "checkpointed", "now", n=0, lineterm="")
+                if ln[:1] in "+-" and ln[:3] not in ("---", "+++")]
+        raise CaseError(f"--resume {out}: the case changed since the checkpoint, refusing to "
+                        "resume (run it into a new --out folder instead); changed lines:\n  "
+                        + "\n  ".join(diff[:20]))
+    k = checkpoint.latest_common(out / "checkpoint")
+    if k is None:
+        raise CaseError(f"--resume {out}: no complete checkpoint of both solvers in "
+                        f"{out / 'checkpoint'}; a run writes them with [coupling] "
+                        "checkpoint_every = N")
+    return k
+
+
 def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=(),
-             display_stream=None) -> int:
-    """Run one (already loaded) case into ``out``; return the exit code."""
+             display_stream=None, resume: bool = False) -> int:
+    """Run one (already loaded) case into ``out``; return the exit code.
+
+    With ``resume`` continue the run in ``out`` from its last common checkpoint."""
     modules = {**DEFAULT_MODULES, **(modules or {})}
     t0 = time.monotonic()
     try:
@@ -559,7 +591,13 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
     children: list[Child] = []
     # not "ok" until the watch says so: any way out before it is a failure in the summary
     code = EXIT_FAILED
+    resume_from = None
     try:
+        if resume:
+            resume_from = resume_point(case, out)
+            summary["resumed_from"] = resume_from
+            _say(f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
+                 f"(t = {plan.schedule.time(resume_from):g} s)")
         (out / "case.toml").write_text(case.text or tomlwrite.dumps(case.data))
         clean_stale_fifo_dirs()
         _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}")
@@ -587,6 +625,8 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
                     cmd += ["--mesh", str(mesh_path)]
                 if fifo_dir:
                     cmd += ["--coupled", str(fifo_dir)]
+                if resume_from is not None:
+                    cmd += ["--resume-from", str(resume_from)]
                 children.append(Child(role, cmd, env, out / f"{role}.log"))
             code = _watch(children, plan, intr, display_stream)
     except CaseError as exc:  # found while meshing
@@ -616,6 +656,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
                      "loop_wall": c.summary.get("wall"), "wait": c.summary.get("wait"),
                      "wait_share": c.summary.get("wait_share"),
                      "steps": c.summary.get("steps"), "bytes_sent": c.summary.get("bytes_sent"),
+                     "coupling": c.summary.get("coupling"),
                      "log": str(c.log_path.name), "command": c.cmd}
             for c in children
         }
@@ -839,7 +880,10 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
 @click.option("--mech-module", default=DEFAULT_MODULES["mech"], hidden=True)
 @click.option("--flow-module", default=DEFAULT_MODULES["flow"], hidden=True)
 @click.option("--pythonpath", multiple=True, hidden=True)
-def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None,
+              help="Continue the run in this folder from its last checkpoint "
+                   "([coupling] checkpoint_every).")
+def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir):
     """Run a coupled (or one-way) M-LDPM case: validate, mesh, launch both solvers."""
     for p in pythonpath:
         if p not in sys.path:
@@ -850,6 +894,12 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
     except CaseError as exc:
         _say(f"error: {exc}")
         sys.exit(EXIT_CASE)
+    if resume_dir is not None:
+        if sweep or (out is not None and Path(out) != Path(resume_dir)):
+            _say("error: --resume RUN_DIR is the results folder; do not combine it with "
+                 "--sweep or another --out")
+            sys.exit(EXIT_CASE)
+        out = resume_dir
     if out is None:
         try:
             name, _ = read_case_section(case)
@@ -862,7 +912,8 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath):
         if sweep:
             code = run_sweep(case, Path(out), modules, pythonpath)
         else:
-            code = run_case(case, Path(out), modules, pythonpath)
+            code = run_case(case, Path(out), modules, pythonpath,
+                            resume=resume_dir is not None)
     except OSError as exc:  # a full disk outside what run_case reports itself
         _say(f"error: {exc.filename or out}: {exc.strerror or exc}")
         code = EXIT_FAILED

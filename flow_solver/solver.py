@@ -164,6 +164,7 @@ class FlowSolver:
                        "flow_nodes": g.n_nodes},
             "k_time": self.schedule.k_time, "sync_times": self.schedule.sync_times.tolist(),
             "scheme": self.schedule.scheme, "biot_coefficient": self.cfg.material.b,
+            "biot_modulus": self.cfg.material.M_b,
         }
 
     def fields_out(self) -> dict[str, np.ndarray]:

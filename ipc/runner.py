@@ -282,8 +282,7 @@ def hello_info(solver_info: dict, schedule: Schedule, role: str) -> dict:
         info[key] = sched[key]
     # the coupling settings both sides must share (scheme details, stabilization)
     info["coupling"] = {k: sched[k] for k in ("stabilization", "drained_bulk_modulus",
-                                              "iteration", "checkpoint_every",
-                                              "mech_time_step")}
+                                              "iteration", "checkpoint_every")}
     info["role"] = role
     info["protocol_version"] = PROTOCOL_VERSION
     info.setdefault("pid", os.getpid())
@@ -492,19 +491,7 @@ def _report(prog, sync: _Sync, scheme, schedule: Schedule) -> None:
 
 def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict,
                          role: str) -> None:
-    """What the coupling changes in the solvers, from the peer's handshake info.
-
-    Undrained step: the mechanics re-derives its stable step with the flow's M_b.
-    Fixed-stress: the flow side takes beta = b^2 / K_dr (K_dr: case, else the mechanics').
-    """
-    if role == "mech" and schedule.mech_time_step == "undrained":
-        m_b = theirs.get("biot_modulus")
-        if isinstance(m_b, (int, float)) and m_b > 0 and float(mine.get("biot_coefficient")
-                                                               or 0.0) > 0.0:
-            dt_old = solver.dt
-            solver.use_undrained_step(float(m_b))
-            _log(f"[{role}] undrained stable step with M_b = {float(m_b):.4g} Pa: dt "
-                 f"{dt_old:.4g} -> {solver.dt:.4g} s")
+    """Fixed-stress: the flow side takes beta = b^2 / K_dr (K_dr: case, else the mechanics')."""
     if schedule.stabilization != "fixed-stress" or role != "flow":
         return
     k_dr = schedule.drained_bulk_modulus

@@ -94,9 +94,6 @@ class Schedule:
     iteration: Iteration = field(default_factory=Iteration)
     #: write a restart checkpoint every this many sync points (0: never) [-]
     checkpoint_every: int = 0
-    #: the explicit mechanics' stable step from the "drained" lattice (the paper's) or
-    #: with the "undrained" Biot stiffness b^2 M_b (default of scheme = "implicit")
-    mech_time_step: str = "drained"
 
     def __post_init__(self) -> None:
         st = np.ascontiguousarray(self.sync_times, dtype=np.float64)
@@ -167,9 +164,6 @@ class Schedule:
                     raise sec.error(key, 'is a setting of scheme = "implicit" (the window '
                                     'iteration); remove it or set scheme = "implicit"')
         checkpoint_every = sec.get_int("checkpoint_every", 0, min=0)
-        mech_time_step = sec.get_str("mech_time_step",
-                                     "undrained" if scheme == "implicit" else "drained",
-                                     choices=("drained", "undrained"))
         tol = TIME_TOL * t_sim
 
         has_n, has_list = sec.has("n_sync"), sec.has("sync_times")
@@ -216,7 +210,7 @@ class Schedule:
         return cls(t_sim=t_sim, k_time=k_time, sync_times=sync, scheme=scheme,
                    output_times=out, timeouts=timeouts, stabilization=stabilization,
                    drained_bulk_modulus=k_dr, iteration=iteration,
-                   checkpoint_every=checkpoint_every, mech_time_step=mech_time_step)
+                   checkpoint_every=checkpoint_every)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -252,7 +246,6 @@ class Schedule:
             "drained_bulk_modulus": self.drained_bulk_modulus,
             "iteration": self.iteration.to_dict() if self.scheme == "implicit" else None,
             "checkpoint_every": self.checkpoint_every,
-            "mech_time_step": self.mech_time_step,
         }
 
     def describe(self) -> str:

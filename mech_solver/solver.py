@@ -30,7 +30,7 @@ from ipc.case import Case
 
 from . import integrator as it
 from .facet_forces import FacetSystem
-from .kinematics import tet_shape_gradients, tet_volumetric_strain
+from .kinematics import tet_shape_gradients
 from .law import init_history
 from .law.kernel import H_TL, H_TM, H_TN, H_WORK
 from .loads import bc_dofs, load_basis
@@ -66,37 +66,20 @@ def validate_case(case: Case, mesh=None) -> MechSettings:
 
 
 class StableStep:
-    """The stable explicit step of a mesh for a material (see :mod:`mech_solver.mass`).
+    """The stable explicit step of a mesh for a material (see :mod:`mech_solver.mass`)."""
 
-    With ``biot_modulus`` M_b [Pa] the stiffness includes the undrained pore
-    pressure ``p = -M_b b e_V(u)`` of each tet acting back through Eq. 8: the
-    stiffness the explicit mechanics meets when the coupling exchanges within a
-    few of its steps (docs/coupling.md, "The undrained time step"); for a uniform
-    expansion it raises the facets' E0 to E0 + 3 b^2 M_b.
-    """
-
-    def __init__(self, mesh, settings: MechSettings, facets: FacetSystem | None = None,
-                 biot_modulus: float | None = None):
+    def __init__(self, mesh, settings: MechSettings, facets: FacetSystem | None = None):
         mat = settings.material
         self.mass = lumped_mass(mesh.particles, mat.rho_s, settings.time.mass_scale)
-        grad = tet_shape_gradients(mesh.particles.coords, mesh.tets.nodes)
         if facets is None:
+            grad = tet_shape_gradients(mesh.particles.coords, mesh.tets.nodes)
             facets = FacetSystem(mesh, mat.to_array(), init_history(mesh.facets.n), grad)
         # the stiffest normal tangent the law can reach: E0, or the compaction
         # unloading modulus k_d E0 / hardening moduli H_c E0 if a case sets them above E0
         E_N = mat.E0 * max(1.0, mat.k_d, mat.H_c0, mat.H_c1)
         E_T = mat.alpha * mat.E0
-        b = mat.b
-        undrained = biot_modulus is not None and b > 0.0 and math.isfinite(biot_modulus)
-
-        def stiffness(x):
-            f = -facets.elastic_forces(x, E_N, E_T)
-            if undrained:
-                ev = tet_volumetric_strain(mesh, x, grad)
-                f = f + facets.pressure_forces(biot_modulus * b * ev, b)
-            return f
-
-        self.omega2 = omega_max_squared(stiffness, self.mass)
+        self.omega2 = omega_max_squared(lambda x: -facets.elastic_forces(x, E_N, E_T),
+                                        self.mass)
         self.dt_stable = critical_time_step(self.omega2, settings.time.mass_damping)
         self.settings = settings
 
@@ -265,9 +248,12 @@ class MechSolver:
         if span <= 0.0:
             return
         if self._pressure_target is not None:
-            start = self.current_pressure()
-            self._set_pressure(start, self._pressure_target - start,
-                               History(np.array([st.t, t_mech]), np.array([0.0, 1.0])))
+            # the implicit window's proposal is held from the window's start: the
+            # pore-pressure stiffness is then taken at the window's end (backward Euler);
+            # a ramp from the start pressure is unstable once windows are a few steps
+            # long (docs/coupling.md, "Pressures in an implicit window")
+            self._set_pressure(self._pressure_target, np.zeros_like(self._pressure_target),
+                               History(np.array([0.0]), np.array([0.0])))
             self._pressure_target = None
         n = max(1, math.ceil(span / self.dt * (1.0 - 1e-12)))
         dt = span / n
@@ -315,15 +301,6 @@ class MechSolver:
             self.writer.close(summary)
             self.writer = None
         return summary
-
-    def use_undrained_step(self, biot_modulus: float) -> None:
-        """Re-derive the time step with the undrained Biot stiffness (before any step)."""
-        stable = StableStep(self.mesh, self.settings, self.facets, biot_modulus=biot_modulus)
-        self.dt_stable = stable.dt_stable
-        self.dt = stable.check(self.case)
-        if self.writer is not None:
-            self.writer.h5.attrs.update({"dt": self.dt, "dt_stable": self.dt_stable,
-                                         "biot_modulus_in_dt": biot_modulus})
 
     # ================================================================ checkpoint
     _STATE_ARRAYS = ("u", "v", "du", "f", "f_int", "f_ext", "f_biot", "reaction")

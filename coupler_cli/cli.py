@@ -698,8 +698,11 @@ def _watch(children: list[Child], plan: Plan, intr: _Interrupt, display_stream) 
             disp.done()
             _say(f"mldpm-run: {signal.Signals(intr.signum).name} received, stopping "
                  + " and ".join(c.role for c in children if c.poll() is None))
+            # with checkpoints on, SIGTERM: each solver ends its window and checkpoints
+            # it (ipc.runner.StopRequest); else SIGINT stops them at once
+            stop_sig = signal.SIGTERM if plan.schedule.checkpoint_every else signal.SIGINT
             for c in children:
-                c.send_signal(signal.SIGINT)
+                c.send_signal(stop_sig)
         if all(rc is not None for rc in rcs.values()):
             break
         if interrupted_at is not None:

@@ -148,20 +148,34 @@ def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str,
     """
     if getattr(solver, "role", role) != role:
         raise ValueError(f"solver role {solver.role!r} does not match {role!r}")
-    old = _install_sigterm()
+    stop = StopRequest()
+    old = _install_sigterm(stop, defer=schedule.checkpoint_every > 0)
     try:
         chan = FifoChannel(Path(fifo_dir), role, schedule.timeouts)
         _log(f"[{role}] opening channel {fifo_dir} (waiting up to "
              f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)")
         chan.open()
-        return couple(solver, schedule, chan, resume_from=resume_from)
+        return couple(solver, schedule, chan, resume_from=resume_from, stop=stop)
     finally:
         _restore_sigterm(old)
 
 
-def _install_sigterm():
+class StopRequest:
+    """A SIGTERM that waits for the end of the current window (to checkpoint there)."""
+
+    def __init__(self):
+        self.signal_name: str | None = None
+        self.armed = False  # True once the loop runs windows (before: stop at once)
+
+
+def _install_sigterm(stop: StopRequest | None = None, defer: bool = False):
     def handler(signum, frame):
-        raise Interrupted(f"stopped by signal {signal.Signals(signum).name}")
+        name = signal.Signals(signum).name
+        if defer and stop is not None and stop.armed and stop.signal_name is None:
+            stop.signal_name = name
+            _log(f"{name}: stopping at the end of this window, after its checkpoint")
+            return
+        raise Interrupted(f"stopped by signal {name}")
     try:
         return signal.signal(signal.SIGTERM, handler)
     except ValueError:  # not in the main thread (tests)
@@ -325,7 +339,8 @@ def _dict_diffs(prefix: str, a: dict, b: dict, role: str, peer: str) -> list[str
     return out
 
 
-def couple(solver, schedule: Schedule, chan, resume_from: int | None = None) -> dict:
+def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
+           stop: StopRequest | None = None) -> dict:
     """The coupling loop of one side over an open channel (FIFO or memory).
 
     With ``resume_from`` the run restarts from the checkpoint of that sync point
@@ -371,6 +386,8 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None) -> 
             if schedule.is_output(0):
                 solver.write_output()
             scheme.initialize()
+        if stop is not None:
+            stop.armed = True
         while scheme.ongoing:
             scheme.begin_window()
             step = scheme.k
@@ -380,8 +397,12 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None) -> 
             if scheme.advance_coupling():
                 if schedule.is_output(scheme.k):
                     solver.write_output()
-                restart.after_window(scheme)
+                stopping = stop is not None and stop.signal_name is not None
+                restart.after_window(scheme, force=stopping)
                 _report(prog, sync, scheme, schedule)
+                if stopping:
+                    raise Interrupted(f"stopped by signal {stop.signal_name} after the "
+                                      f"checkpoint of sync point {scheme.k}")
 
         # ---- final
         step = n
@@ -459,10 +480,11 @@ class _Restart:
         _log(f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
              f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)")
 
-    def after_window(self, scheme) -> None:
+    def after_window(self, scheme, force: bool = False) -> None:
         every = self.schedule.checkpoint_every
-        if not every or self.folder is None or scheme.k % every or \
-                scheme.k >= self.schedule.n_steps:
+        if not every or self.folder is None or scheme.k >= self.schedule.n_steps:
+            return
+        if scheme.k % every and not force:
             return
         t0 = time.monotonic()
         writer = getattr(self.solver, "writer", None)

@@ -96,3 +96,40 @@ def test_resume_refuses_a_changed_case_and_a_folder_without_checkpoints(env, tmp
     p = subprocess.run([sys.executable, "-m", "coupler_cli", str(bare), "--resume", str(out2)],
                        env=env, capture_output=True, text=True, timeout=60)
     assert p.returncode == 3 and "checkpoint_every" in p.stderr, p.stderr
+
+
+def test_sigterm_checkpoints_the_current_window_and_resume_reproduces(env, tmp_path):  # noqa: F811
+    """SIGTERM to mldpm-run: both solvers end their window and checkpoint it (exit 130);
+    the resumed run starts at most two windows before the signal (a side that had
+    already left the window the other stopped in keeps its previous checkpoint) and
+    ends bit-identical to an uninterrupted run."""
+    text = case_text("jacobi").replace("checkpoint_every = 4", "checkpoint_every = 2")
+    ref = read(mldpm_run(env, tmp_path, "ref", text)[0])
+    case = tmp_path / "term.toml"
+    case.write_text(text)
+    out = tmp_path / "term"
+    proc = subprocess.Popen([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    step = 0
+    while time.monotonic() < deadline and step < 7:
+        log = out / "flow.log"
+        if log.exists():
+            steps = [json.loads(ln[len("@event "):]).get("step", 0)
+                     for ln in log.read_text().splitlines()
+                     if ln.startswith("@event ") and '"sync"' in ln]
+            step = max(steps, default=0)
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err[-2000:]
+    assert "after the checkpoint of sync point" in (out / "flow.log").read_text() + \
+        (out / "mech.log").read_text()
+    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--resume", str(out)],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["resumed_from"] >= step - 2
+    got = read(out)
+    for key in ("u", "p_mech", "p"):
+        np.testing.assert_array_equal(got[key], ref[key], err_msg=key)

@@ -43,8 +43,18 @@ SCHEMES = {
 }
 
 
+def scale_key(text: str, key: str, factor: float) -> str:
+    """Multiply every ``key = <number>`` line of a case text by ``factor``."""
+    def repl(m):
+        return f"{m.group(1)}{float(m.group(2)) * factor:.6g}"
+    out, n = re.subn(rf"(?m)^({re.escape(key)}\s*=\s*)([0-9.eE+-]+)", repl, text)
+    if not n:
+        raise SystemExit(f"--scale: no line '{key} = <number>' in the case")
+    return out
+
+
 def case_text(mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
-              extra: str = "") -> str:
+              extra: str = "", scale: dict | None = None) -> str:
     text = (REPO / "cases" / f"terzaghi_mode{mode}.toml").read_text()
     if "[sweep]" in text:
         text = text[: text.index("[sweep]")]
@@ -58,14 +68,17 @@ def case_text(mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
                         f"{extra}", 1)
     c = float(re.search(r"(?m)^mass_damping\s*=\s*([0-9.eE+-]+)", text).group(1))
     text = re.sub(r"(?m)^mass_damping\s*=.*$", f"mass_damping = {c * damping:.6g}", text)
+    for key, factor in (scale or {}).items():
+        text = scale_key(text, key, factor)
     return text
 
 
 def run_one(tmp: Path, mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
-            extra: str = "", timeout: float = 3600) -> dict:
-    name = f"m{mode}-{mesh}-{scheme}-n{n_sync}-d{damping:g}"
+            extra: str = "", timeout: float = 3600, scale: dict | None = None) -> dict:
+    tag = "".join(f"-{k}x{v:g}" for k, v in (scale or {}).items())
+    name = f"m{mode}-{mesh}-{scheme}-n{n_sync}-d{damping:g}{tag}"
     case = tmp / f"{name}.toml"
-    case.write_text(case_text(mode, mesh, scheme, n_sync, damping, extra))
+    case.write_text(case_text(mode, mesh, scheme, n_sync, damping, extra, scale))
     out = tmp / name
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     env.setdefault("MLDPM_CACHE", str(tmp / "cache"))
@@ -98,23 +111,32 @@ def main(argv=None) -> int:
     ap.add_argument("--damping", default="1")
     ap.add_argument("--json")
     ap.add_argument("--keep", help="run in this folder and keep the results")
+    ap.add_argument("--scale", action="append", default=[], metavar="KEY=F1,F2",
+                    help="multiply the case's KEY by each factor (e.g. M_b=1,4,16: the "
+                         "coupling gain b^2 M_b / H grows with M_b); one row per factor")
     a = ap.parse_args(argv)
+    scales = [{}]
+    for item in a.scale:
+        key, facs = item.split("=")
+        scales = [{**s0, key: float(f)} for s0 in scales for f in facs.split(",")]
     rows = []
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(a.keep or td)
         tmp.mkdir(parents=True, exist_ok=True)
         print(f"{'scheme':18s} {'n_sync':>6s} {'damp':>5s} {'p_err':>8s} {'u_err':>8s} "
               f"{'it/win':>6s} {'wall':>7s}  status", flush=True)
-        for scheme in a.schemes.split(","):
+        for scheme, sc in ((x, y) for x in a.schemes.split(",") for y in scales):
             for d in (float(x) for x in a.damping.split(",")):
                 for n in (int(x) for x in a.n_sync.split(",")):
-                    r = run_one(tmp, a.mode, a.mesh, scheme, n, d)
+                    r = run_one(tmp, a.mode, a.mesh, scheme, n, d, scale=sc)
+                    r["scale"] = sc
                     rows.append(r)
                     it = r.get("coupling", {}).get("iterations_mean", float("nan"))
                     status = "ok" if "p_err" in r else f"FAILED ({r['exit_code']})"
+                    tag = " ".join(f"{k}x{v:g}" for k, v in sc.items())
                     print(f"{scheme:18s} {n:6d} {d:5g} {r.get('p_err', float('nan')):8.4f} "
                           f"{r.get('u_err', float('nan')):8.4f} {it:6.2f} {r['wall']:7.1f}  "
-                          f"{status}", flush=True)
+                          f"{status} {tag}", flush=True)
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0

@@ -1,35 +1,37 @@
 """Terzaghi's consolidation, coupled two-way through ``mldpm-run``, against the analytical solution.
 
 A reduced version of ``cases/terzaghi_mode{1,2}.toml`` (paper Sec. 5.1): the same
-physics (Table 1, k_time = 17.28e6, t_sim = 0.05 s, 198 exchanges, Jacobi, load
-ramped over 1e-3 s mech, mass damping 1.6e4 1/s) on a coarse mesostructure
-(aggregates 20-40 mm instead of 10-20 mm: ~180 particles, ~700 tets), both solvers
-as separate processes over real FIFOs, post-processed by ``coupler_cli.post.terzaghi``.
+physics (Table 1, k_time = 17.28e6, t_sim = 0.05 s, 198 exchanges, the cases'
+implicit coupling with IQN-ILS, load ramped over 1e-3 s mech, mass damping 1.6e4
+1/s) on a coarse mesostructure (aggregates 20-40 mm instead of 10-20 mm: ~180
+particles, ~700 tets), both solvers as separate processes over real FIFOs,
+post-processed by ``coupler_cli.post.terzaghi``.
 
 Tolerances (relative L2 of the binned pressure profile, normalised by p0 in mode 1
 and p* in mode 2; relative error of the top settlement), from what this coarse mesh
 can do and what a wrong coupling would give. Measured on this seeded mesh with the
-cases' orthogonal lattice flux (``conductance_area = "orthogonal"``), the five
-output times:
+cases' orthogonal lattice flux and implicit coupling, the five output times:
 
-- mode 1: pressure 3.7, 1.9, 1.9, 1.0, 0.1 %; settlement 3.4, 1.1, 0.7, 0.0, 0.4 %;
-- mode 2: pressure 2.1, 0.8, 1.2, 0.8, 0.1 %; settlement 5.5, 4.7, 3.5, 2.1, 1.3 %
-  (with the paper's Eq. 17 flux: pressure <= 3.6 %, settlement up to 7.3 %).
+- mode 1: pressure 2.0, 2.0, 1.5, 0.6, 0.1 %; settlement 1.0, 0.7, 0.3, 0.2, 0.5 %;
+- mode 2: pressure 1.2, 0.8, 0.8, 0.5, 0.1 %; settlement 4.2, 3.3, 2.6, 1.7, 1.2 %
+  (the paper's explicit Jacobi at the same settings: pressure 3.7 / 2.1 % at t_sim/16,
+  settlement 3.4 / 5.5 %; docs/verification/coupling.md).
 
-- ``P_TOL = 0.04`` at every output time after the first, ``P_TOL_FIRST = 0.06`` at
-  t_sim/16 (the coupling transient after the load, docs/verification/terzaghi.md):
-  about twice the measured worst. A coupling without the Biot feedback (p0 = 0 in
-  mode 1) is off by ~50 % and an unstable coupling by > 100 %.
-- ``U_TOL`` on the top settlement: 5 % in mode 1 (the drained LDPM column is 0.5 %
-  softer than the continuum, the rest is the pressure error times b/H; neglecting
-  the undrained stiffening, t* L / H instead of t* L / H_u, would be off by 100 % at
-  early times). 8 % in mode 2: there the top displacement is -(b/H) times the
-  integral of the pressure over the depth, so it carries the relative error of the
-  *mean* pressure, ~3x the profile error normalised by p* while p* has reached only
-  the top third of the column; a missing Biot force (b = 0 in the mechanics) would be
-  off by 100 %. The mesh is seeded, so only a code change moves these numbers.
+- ``P_TOL = 0.04`` at every output time: twice the measured worst. A coupling
+  without the Biot feedback (p0 = 0 in mode 1) is off by ~50 % and an unstable
+  coupling by > 100 %.
+- ``U_TOL`` on the top settlement: 2 % in mode 1 (twice the measured worst; the
+  drained LDPM column is 0.5 % softer than the continuum, the rest is the pressure
+  error times b/H; neglecting the undrained stiffening, t* L / H instead of
+  t* L / H_u, would be off by 100 % at early times). 8 % in mode 2: there the top
+  displacement is -(b/H) times the integral of the pressure over the depth, so it
+  carries the relative error of the *mean* pressure, ~3x the profile error
+  normalised by p* while p* has reached only the top third of the column; a missing
+  Biot force (b = 0 in the mechanics) would be off by 100 %. The mesh is seeded, so
+  only a code change moves these numbers.
 
-One run per mode, ~20 s each here (most of it the explicit mechanics).
+One run per mode, ~25 s each here (most of it the explicit mechanics, 2.5 passes
+per window).
 """
 
 from __future__ import annotations
@@ -48,9 +50,9 @@ from coupler_cli.post.results import PROFILE_COLUMNS, read_profiles
 from ipc.case import Case, CaseError
 
 REPO = Path(__file__).resolve().parent.parent
-P_TOL_FIRST = 0.06
+P_TOL_FIRST = 0.04
 P_TOL = 0.04
-U_TOL = {1: 0.05, 2: 0.08}
+U_TOL = {1: 0.02, 2: 0.08}
 
 
 def reduced_case(mode: int) -> str:

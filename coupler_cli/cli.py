@@ -328,6 +328,9 @@ class Display:
         parts, fracs = [], []
         steps = [c.sync.get("step", 0) for c in children]
         parts.append(f"sync {min(steps) if steps else 0}/{self.n_steps}")
+        iters = [c.sync["iterations"] for c in children if "iterations" in c.sync]
+        if iters:  # implicit coupling: passes the last window took
+            parts.append(f"it {max(iters)}")
         for c in children:
             p = c.progress
             s = f"{c.role}:"

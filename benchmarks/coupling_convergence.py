@@ -13,8 +13,11 @@ iterations per window, wall time and whether the run ended.
 ``--schemes`` entries: ``jacobi``, ``gs`` (plain explicit), ``jacobi-fs``,
 ``gs-fs`` (fixed-stress), ``implicit`` (IQN-ILS), ``implicit-fs``,
 ``implicit-aitken``, ``implicit-constant``. ``--damping`` multiplies the case's
-``mass_damping`` (1.6e4 1/s = 2x critical of the column's fundamental mode, so
-0.25 .. 2 spans 0.5x .. 4x critical). ``--json FILE`` also writes the rows.
+``mass_damping`` (1.6e4 1/s = critical, 2 omega_1, for the column's fundamental
+mode, so 0.5 .. 4 spans 0.5x .. 4x critical); with several factors the script also
+prints how much each run's binned pressure profiles (every output time, as a
+fraction of the normalising pressure p0 or p*) and final top settlement differ from
+the factor-1 run's. ``--json FILE`` also writes the rows.
 """
 
 from __future__ import annotations
@@ -28,6 +31,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -137,9 +142,40 @@ def main(argv=None) -> int:
                     print(f"{scheme:18s} {n:6d} {d:5g} {r.get('p_err', float('nan')):8.4f} "
                           f"{r.get('u_err', float('nan')):8.4f} {it:6.2f} {r['wall']:7.1f}  "
                           f"{status} {tag}", flush=True)
+        damping_table(rows)
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0
+
+
+def damping_table(rows: list[dict]) -> None:
+    """Differences of the profiles against the damping-factor-1 run of the same setup."""
+    from coupler_cli.post.results import read_profiles
+
+    groups: dict = {}
+    for r in rows:
+        if "p_err" in r:
+            key = (r["mode"], r["scheme"], r["n_sync"], json.dumps(r.get("scale", {})))
+            groups.setdefault(key, {})[r["damping"]] = r
+    for key, by_d in groups.items():
+        if len(by_d) < 2 or 1.0 not in by_d:
+            continue
+        ref = read_profiles(Path(by_d[1.0]["dir"]) / "profiles.csv")
+        norm = json.loads((Path(by_d[1.0]["dir"]) / "errors.json").read_text()).get("pressure_norm_Pa")
+        norm = norm or float(np.max(np.abs(ref["pressure_Pa"])))
+        last = ref["time_s"] == ref["time_s"].max()
+        top = last & (ref["coordinate_m"] == ref["coordinate_m"][last].min())
+        print(f"damping independence, mode {key[0]}, {key[1]}, n_sync {key[2]} "
+              f"(against damping x1; pressure / {norm:.4g} Pa, final top displacement):")
+        for d, r in sorted(by_d.items()):
+            got = read_profiles(Path(r["dir"]) / "profiles.csv")
+            diff = np.abs(got["pressure_Pa"] - ref["pressure_Pa"]) / norm
+            per_t = [float(diff[ref["time_s"] == t].max()) for t in np.unique(ref["time_s"])]
+            du = float(abs(got["displacement_m"][top][0] - ref["displacement_m"][top][0])
+                       / abs(ref["displacement_m"][top][0]))
+            print(f"  x{d:<5g} max |dp| = {100 * max(per_t):6.3f} % (per output time: "
+                  + ", ".join(f"{100 * x:.2f}" for x in per_t)
+                  + f"), final settlement change {100 * du:6.3f} %", flush=True)
 
 
 if __name__ == "__main__":

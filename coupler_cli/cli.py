@@ -660,6 +660,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
                      "wait_share": c.summary.get("wait_share"),
                      "steps": c.summary.get("steps"), "bytes_sent": c.summary.get("bytes_sent"),
                      "coupling": c.summary.get("coupling"),
+                     "checkpoints": c.summary.get("checkpoints"),
                      "log": str(c.log_path.name), "command": c.cmd}
             for c in children
         }

@@ -22,9 +22,9 @@ checkpoint of its solver and the acceleration. Window ``k`` is the coupling step
 * :class:`ImplicitSerial`: Gauss-Seidel order, each window repeated from its
   checkpoint until the exchanged fields stop changing (``tol``), the pressure
   the mechanics gets proposed by an acceleration (:mod:`ipc.acceleration`).
-  The mechanics ramps the pressures across the window (explicit schemes hold
-  them), so a converged window is the monolithic backward-Euler-in-flow,
-  trapezoidal-in-pressure step.
+  The mechanics holds the proposed end-of-window pressures over the window
+  (explicit schemes hold the start-of-window ones), so a converged window is
+  backward Euler in the pore-pressure feedback as the flow is in time.
 
 Fixed-stress (``stabilization``) is not a scheme: the flow solver carries the
 term in every scheme (:meth:`flow_solver.solver.FlowSolver.set_fixed_stress`),
@@ -180,7 +180,7 @@ class ImplicitSerial(GaussSeidel):
         super().initialize()
         if self.role == "mech":
             _Scheme.read(self)  # hold p_0 until the first window proposes its end pressures
-            self.solver.pressure_ramp = True
+            self.solver.hold_next_window_pressure = True
 
     def begin_window(self) -> None:
         if self.iteration == 0:
@@ -275,7 +275,7 @@ class ImplicitSerial(GaussSeidel):
     def load_state(self, st: dict) -> None:
         super().load_state(st)
         if self.role == "mech":
-            self.solver.pressure_ramp = True
+            self.solver.hold_next_window_pressure = True
         self.acceleration.load_state({k[len("acceleration_"):]: v for k, v in st.items()
                                       if k.startswith("acceleration_")})
 

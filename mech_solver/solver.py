@@ -147,15 +147,11 @@ class MechSolver:
             else:
                 self._pressure_unit = np.full(mesh.tets.n, s.pressure.value)
             self._pressure_history = s.pressure.history
-        # the Biot forces are the last two basis rows: F(p_unit) weighted by the
-        # pressure history and F(p_delta) weighted by a ramp over the coupling step
-        # (the implicit scheme ramps the pressures; the explicit ones hold them)
+        # the Biot forces are the last basis row; its weight is the pressure history
         bases.append(self.facets.pressure_forces(self._pressure_unit, mat.b))
-        bases.append(np.zeros((n, 6)))
-        self._pressure_delta = np.zeros(mesh.tets.n)
-        self._ramp_history = History(np.array([0.0]), np.array([0.0]))
-        #: ramp the received pressures over the next step instead of holding them
-        self.pressure_ramp = False
+        #: implicit windows: the received pressures are the proposal for the end of the
+        #: next window, held over it from its start (set by ipc.schemes.ImplicitSerial)
+        self.hold_next_window_pressure = False
         self._pressure_target: np.ndarray | None = None
         self._basis = np.ascontiguousarray(np.stack(bases))
         self._weights = np.zeros(len(bases))
@@ -222,19 +218,16 @@ class MechSolver:
             raise ValueError(f"pressure must have shape ({self.mesh.tets.n},), got {p.shape}")
         if not np.all(np.isfinite(p)):
             raise ValueError("received non-finite pressures")
-        if self.pressure_ramp:
-            self._pressure_target = p.copy()  # ramped to over the next advance_to
+        if self.hold_next_window_pressure:
+            self._pressure_target = p.copy()  # applied when the next window starts
             return
-        self._set_pressure(p, np.zeros_like(p), History(np.array([0.0]), np.array([0.0])))
+        self._set_pressure(p)
 
-    def _set_pressure(self, start: np.ndarray, delta: np.ndarray, ramp: History) -> None:
-        """Pressures ``start + ramp(t) delta`` from now on (Biot rows of the basis)."""
-        self._pressure_unit = np.ascontiguousarray(start)
+    def _set_pressure(self, p: np.ndarray) -> None:
+        """Hold the tet pressures ``p`` [Pa] from now on (the Biot row of the basis)."""
+        self._pressure_unit = np.ascontiguousarray(p)
         self._pressure_history = History.constant()
-        self._pressure_delta = np.ascontiguousarray(delta)
-        self._ramp_history = ramp
-        self.facets.pressure_forces(self._pressure_unit, self.material.b, self._basis[-2])
-        self.facets.pressure_forces(self._pressure_delta, self.material.b, self._basis[-1])
+        self.facets.pressure_forces(self._pressure_unit, self.material.b, self._basis[-1])
 
     def advance_to(self, t_mech: float) -> None:
         """Subcycle equal explicit steps (each <= dt) from the current time to ``t_mech``.
@@ -252,8 +245,7 @@ class MechSolver:
             # pore-pressure stiffness is then taken at the window's end (backward Euler);
             # a ramp from the start pressure is unstable once windows are a few steps
             # long (docs/coupling.md, "Pressures in an implicit window")
-            self._set_pressure(self._pressure_target, np.zeros_like(self._pressure_target),
-                               History(np.array([0.0]), np.array([0.0])))
+            self._set_pressure(self._pressure_target)
             self._pressure_target = None
         n = max(1, math.ceil(span / self.dt * (1.0 - 1e-12)))
         dt = span / n
@@ -315,10 +307,8 @@ class MechSolver:
         out["scalars"] = np.array([st.t, st.step, e.external, e.internal, e.damping, e.kinetic,
                                    e.elastic])
         out["pressure_unit"] = self._pressure_unit.copy()
-        out["pressure_delta"] = self._pressure_delta.copy()
         out["pressure_history"] = np.stack([self._pressure_history.times,
                                             self._pressure_history.values])
-        out["ramp_history"] = np.stack([self._ramp_history.times, self._ramp_history.values])
         if self._pressure_target is not None:
             out["pressure_target"] = self._pressure_target.copy()
         return out
@@ -334,9 +324,8 @@ class MechSolver:
         st.t, st.step = float(sc[0]), int(sc[1])
         e = st.energies
         e.external, e.internal, e.damping, e.kinetic, e.elastic = (float(x) for x in sc[2:])
-        ph, rh = np.asarray(saved["pressure_history"]), np.asarray(saved["ramp_history"])
-        self._set_pressure(np.array(saved["pressure_unit"]), np.array(saved["pressure_delta"]),
-                           History(rh[0].copy(), rh[1].copy()))
+        ph = np.asarray(saved["pressure_history"])
+        self._set_pressure(np.array(saved["pressure_unit"]))
         self._pressure_history = History(ph[0].copy(), ph[1].copy())
         self._pressure_target = (np.array(saved["pressure_target"])
                                  if "pressure_target" in saved else None)
@@ -367,8 +356,7 @@ class MechSolver:
         w = np.empty((n, self._basis.shape[0]))
         for k, h in enumerate(self._histories):
             w[:, k] = h.value_at(times)
-        w[:, -2] = self._pressure_history.value_at(times)
-        w[:, -1] = self._ramp_history.value_at(times)
+        w[:, -1] = self._pressure_history.value_at(times)
         fs = self.facets
         en = self._energy
         e = st.energies
@@ -391,8 +379,7 @@ class MechSolver:
         w = self._weights
         for k, h in enumerate(self._histories):
             w[k] = h.value(t)
-        w[-2] = self._pressure_history.value(t)
-        w[-1] = self._ramp_history.value(t)
+        w[-1] = self._pressure_history.value(t)
         return w
 
     def external_forces(self, t: float, out: np.ndarray) -> None:
@@ -414,9 +401,7 @@ class MechSolver:
     # ================================================================ queries
     def current_pressure(self) -> np.ndarray:
         """Pore pressure acting on each tet now [Pa]."""
-        t = self.state.t
-        return (self._pressure_unit * self._pressure_history.value(t)
-                + self._pressure_delta * self._ramp_history.value(t))
+        return self._pressure_unit * self._pressure_history.value(self.state.t)
 
     def reactions(self) -> dict[str, np.ndarray]:
         """Support force and moment (6,) on each bc's node set [N, N m]."""

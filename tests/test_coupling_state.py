@@ -1,7 +1,7 @@
 """The real solvers' side of the implicit coupling: checkpoints and the fixed-stress term.
 
 * Checkpoint: ``save_state`` / ``load_state`` of :class:`MechSolver` (fracturing
-  law, damage history, ramped pressures) and of :class:`FlowSolver` (peer inputs,
+  law, damage history, held window pressures) and of :class:`FlowSolver` (peer inputs,
   cracks) must make a repeated window *bit-identical* to the first pass: the
   implicit scheme's iterations would otherwise converge to a state that no
   single pass produces. Asserted with ``atol = 0``.
@@ -38,7 +38,7 @@ def test_mech_window_repeats_bit_identically(mech_mesh):
     s = MechSolver(case, mech_mesh, None)
     s.initialize()
     rng = np.random.default_rng(0)
-    s.pressure_ramp = True
+    s.hold_next_window_pressure = True
     s.fields_in({"pressure": rng.uniform(0, 1e6, mech_mesh.tets.n)})
     s.advance_to(1e-4)
     saved = s.save_state()

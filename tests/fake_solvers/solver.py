@@ -75,7 +75,7 @@ class FakeSolver:
         self.pa_prev = np.zeros(n)   # pressures the mech applied (fixed-stress lag)
         self.pa_in = np.zeros(n)
         self.beta = 0.0              # fixed-stress b^2/K_dr, 0 = off
-        self.pressure_ramp = False
+        self.hold_next_window_pressure = False
         self.history = []
         self.progress = Progress(role, t_end=self.schedule.t_sim)
 

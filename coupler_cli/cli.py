@@ -63,6 +63,7 @@ from ipc.errors import (
     EXIT_PEER_ABORT,
 )
 from ipc.schedule import Schedule
+from ipc.version import git_commit, package_version
 from mesh_gen.io import make_dirs
 
 from . import post as _post
@@ -480,33 +481,6 @@ def clean_stale_fifo_dirs(parent: str | None = None) -> int:
 
 
 # ---------------------------------------------------------------------- one run
-def _git_commit() -> str:
-    try:
-        rev = subprocess.run(["git", "-C", str(_REPO), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5)
-        if rev.returncode != 0:
-            return ""
-        dirty = subprocess.run(["git", "-C", str(_REPO), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5)
-        return rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("mldpm")
-    except Exception:
-        import tomllib
-
-        try:
-            return tomllib.loads((_REPO / "pyproject.toml").read_text())["project"]["version"]
-        except Exception:
-            return "unknown"
-
-
 class _Interrupt:
     """SIGINT/SIGTERM to the orchestrator: remember, forward, do not raise."""
 
@@ -587,7 +561,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
         "case": plan.name, "case_path": case.path, "mode": plan.mode,
         "scheme": plan.schedule.scheme, "n_sync": plan.schedule.n_steps,
         "t_sim": plan.schedule.t_sim, "k_time": plan.schedule.k_time,
-        "package_version": _version(), "git_commit": _git_commit(),
+        "package_version": package_version(), "git_commit": git_commit(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     fifo_dir: Path | None = None

@@ -29,31 +29,15 @@ points carrying ``p`` over time (ParaView: open the .xdmf, "Xdmf3 Reader").
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from ipc.version import git_commit, package_version
+
 FORMAT_VERSION = 1
 MASS_KEYS = ("storage_change", "net_inflow", "content_change", "error", "tolerance")
-
-
-def package_version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("mldpm")
-    except Exception:  # not installed
-        return "0.1.0+src"
-
-
-def git_commit() -> str:
-    try:
-        return subprocess.run(["git", "-C", str(Path(__file__).parent), "rev-parse", "HEAD"],
-                              capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return ""
 
 
 class FlowWriter:

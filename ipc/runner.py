@@ -61,7 +61,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import checkpoint
+from . import checkpoint, version
 from . import progress as _progress
 from .channel import FifoChannel, peer_of
 from .contract import FLOW_TO_MECH, MECH_TO_FLOW
@@ -78,8 +78,9 @@ from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
 #: handshake keys compared exactly (after the solver's info and the schedule)
-_COMPARED = ("protocol_version", "mesh_fingerprint", "counts", "k_time", "scheme",
-             "sync_times", "biot_coefficient", "coupling", "resume_from")
+_COMPARED = ("protocol_version", "package_version", "source_digest", "mesh_fingerprint",
+             "counts", "k_time", "scheme", "sync_times", "biot_coefficient", "coupling",
+             "resume_from")
 #: which count sizes each wire field
 FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "pressure": "tets",
                "pressure_applied": "tets"}
@@ -299,6 +300,10 @@ def hello_info(solver_info: dict, schedule: Schedule, role: str) -> dict:
                                               "iteration", "checkpoint_every")}
     info["role"] = role
     info["protocol_version"] = PROTOCOL_VERSION
+    # the code both run: a changed copy (a constant edited) must not couple with the original
+    info["package_version"] = version.package_version()
+    info["source_digest"] = version.source_digest()
+    info["git_commit"] = version.git_commit()
     info.setdefault("pid", os.getpid())
     return info
 

@@ -37,7 +37,6 @@ strain/stress of Eqs. 3-4, ``e_eff = sqrt(e_N^2 + alpha (e_M^2 + e_L^2))``,
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
 import h5py
@@ -45,25 +44,6 @@ import numpy as np
 
 FACET_VECTORS = ("strain", "traction", "crack_opening")
 ENERGY_NAMES = ("external", "internal", "elastic", "dissipated", "kinetic", "damping")
-
-
-def git_commit() -> str:
-    """The repository's HEAD commit, or "" when not in a git checkout."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                              cwd=Path(__file__).resolve().parent, timeout=5,
-                              check=False).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return ""
-
-
-def package_version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("mldpm")
-    except Exception:  # noqa: BLE001 - not installed: fall back
-        return "0+unknown"
 
 
 def damage_indicator(strain: np.ndarray, traction: np.ndarray, E0: float, alpha: float

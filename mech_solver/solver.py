@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ipc.case import Case
+from ipc.version import git_commit, package_version
 
 from . import integrator as it
 from .facet_forces import FacetSystem
@@ -35,7 +36,7 @@ from .law import init_history
 from .law.kernel import H_TL, H_TM, H_TN, H_WORK
 from .loads import bc_dofs, load_basis
 from .mass import critical_time_step, lumped_mass, omega_max_squared
-from .output import MechWriter, damage_indicator, git_commit, package_version
+from .output import MechWriter, damage_indicator
 from .settings import (
     History,
     MechSettings,

@@ -61,6 +61,7 @@ from ipc.errors import (
     EXIT_NAMES,
     EXIT_OK,
     EXIT_PEER_ABORT,
+    EXIT_TIMEOUT,
 )
 from ipc.schedule import Schedule
 from ipc.version import git_commit, package_version
@@ -209,6 +210,8 @@ class Child:
     def __init__(self, role: str, cmd: list[str], env: dict, log_path: Path):
         self.role = role
         self.cmd = cmd
+        #: seen stopped (SIGSTOP) when its peer failed: the culprit of a timeout
+        self.was_stopped = False
         self.log_path = log_path
         self.tail: collections.deque = collections.deque(maxlen=30)
         self.errors: list[str] = []
@@ -304,7 +307,9 @@ class Child:
         return (self.t_end or time.monotonic()) - self.t_start
 
 
-def _describe_rc(rc: int) -> str:
+def _describe_rc(rc: int | None) -> str:
+    if rc is None:
+        return "still running or stopped"
     if rc < 0:
         try:
             return f"killed by {signal.Signals(-rc).name}"
@@ -691,6 +696,12 @@ def _watch(children: list[Child], plan: Plan, intr: _Interrupt, display_stream) 
             continue
         bad = [c for c in children if c.poll() not in (None, 0)]
         if bad and failed is None:
+            for c in children:  # a peer that timed out waiting for a stopped solver
+                if c.poll() is None and _is_stopped(c.proc.pid):
+                    c.was_stopped = True
+                    _say(f"mldpm-run: the {c.role} solver is stopped (SIGSTOP?): it sent "
+                         "nothing, so its peer timed out")
+                    bad = [c, *bad]
             failed = _culprit(bad)
             disp.done()
             # the survivor usually sees the EOF itself and ends with its own report
@@ -729,19 +740,33 @@ def _watch(children: list[Child], plan: Plan, intr: _Interrupt, display_stream) 
          f"its last error:\n  " + failed.last_error().replace("\n", "\n  "))
     for c in children:
         if c is not failed:
-            _say(f"mldpm-run: {c.role}: {_describe_rc(c.proc.returncode)}")
+            said = ""
+            if c.proc.returncode == EXIT_TIMEOUT:  # its words say what the culprit did
+                said = ": " + c.last_error().splitlines()[-1].removeprefix("error: ")
+            _say(f"mldpm-run: {c.role}: {_describe_rc(c.proc.returncode)}{said}")
     rc = failed.proc.returncode
     return rc if 0 < rc < 128 else EXIT_CHILD_FAILED
 
 
 def _culprit(bad: list[Child]) -> Child:
-    """Of the children that failed, the one that caused it: killed by a signal or
+    """Of the children that failed, the one that caused it: one that was stopped
+    (SIGSTOP) while its peer timed out waiting, else one killed by a signal or
     failing on its own, rather than one reporting its lost or aborting peer."""
     def rank(c: Child):
         rc = c.proc.returncode
-        secondary = rc in (EXIT_LOST_PEER, EXIT_PEER_ABORT, EXIT_INTERRUPT, -signal.SIGTERM)
-        return (secondary, c.t_end or 0.0)
+        secondary = rc in (EXIT_LOST_PEER, EXIT_PEER_ABORT, EXIT_INTERRUPT, -signal.SIGTERM,
+                           EXIT_TIMEOUT)
+        return (not c.was_stopped, secondary, c.t_end or 0.0)
     return sorted(bad, key=rank)[0]
+
+
+def _is_stopped(pid: int) -> bool:
+    """Whether a process is stopped (SIGSTOP / SIGTSTP): state T in /proc/PID/stat."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat[stat.rindex(")") + 2:].startswith(("T", "t"))
 
 
 # ---------------------------------------------------------------------- sweep

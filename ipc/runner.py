@@ -70,10 +70,11 @@ from .errors import (
     HandshakeMismatch,
     Interrupted,
     IpcError,
+    IpcTimeout,
     ProtocolError,
     exit_code_for,
 )
-from .schedule import Schedule
+from .schedule import STEP_FACTOR, STEP_FLOOR, Schedule
 from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
@@ -201,6 +202,8 @@ class _Sync:
         self.counts: dict = {}
         self.n_sync = 0
         self.log_fields = True
+        self.longest_gap = 0.0
+        self._last_msg: float | None = None
 
     def _expect(self, msg: Message, mtype: str, step: int) -> None:
         if msg.type != mtype:
@@ -255,10 +258,37 @@ class _Sync:
 
     def recv(self, mtype: str, step: int) -> Message:
         t0 = time.monotonic()
-        msg = self.chan.recv()
-        self.wait += time.monotonic() - t0
+        deadline = self.step_deadline() if step > 0 else None
+        try:
+            msg = self.chan.recv(timeout=deadline)
+        except IpcTimeout:
+            if deadline is None:
+                raise
+            self.chan.check()  # a dead or silent peer is reported as such
+            ts = self.schedule.timeouts
+            how = ("[coupling.timeouts] step" if ts.step is not None else
+                   f"adaptive: {STEP_FACTOR:g} x the longest interval between its messages "
+                   f"so far, at least {STEP_FLOOR:g} s; set [coupling.timeouts] step")
+            raise IpcTimeout(
+                f"{self.role}: the {self.peer} solver is alive (it sends heartbeats) but has "
+                f"not reached sync point {step} within {deadline:g} s ({how}): it is stuck "
+                "or stopped") from None
+        now = time.monotonic()
+        self.wait += now - t0
+        if self._last_msg is not None:
+            self.longest_gap = max(self.longest_gap, now - self._last_msg)
+        self._last_msg = now
         self._expect(msg, mtype, step)
         return msg
+
+    def step_deadline(self) -> float:
+        """How long to wait for the peer's next message [s] (``timeouts.step``)."""
+        ts = self.schedule.timeouts
+        if ts.step is not None:
+            return ts.step
+        return max(STEP_FLOOR, STEP_FACTOR * self.longest_gap)
+
+
 
     def recv_message(self, step: int, expect_iteration: int | None = None) -> Message:
         """The peer's checked ``fields`` message of sync point ``step``."""

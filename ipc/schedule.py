@@ -26,6 +26,10 @@ ON_MAX_ITERATIONS = ("warn", "error")
 
 #: two times closer than this fraction of ``t_sim`` are the same time
 TIME_TOL = 1e-9
+#: adaptive progress deadline: this many times the longest interval between two of
+#: the peer's messages so far [-], and never below STEP_FLOOR [s]
+STEP_FACTOR = 20.0
+STEP_FLOOR = 600.0
 
 
 @dataclass(frozen=True)
@@ -38,9 +42,14 @@ class Timeouts:
     io: float = 60.0
     #: interval between heartbeats sent while this side computes [s]
     heartbeat: float = 1.0
+    #: longest wait for the peer's next sync point while it still heartbeats [s];
+    #: None: adaptive, STEP_FACTOR x the longest interval between its messages so
+    #: far, at least STEP_FLOOR
+    step: float | None = None
 
     def to_dict(self) -> dict:
-        return {"open": self.open, "io": self.io, "heartbeat": self.heartbeat}
+        return {"open": self.open, "io": self.io, "heartbeat": self.heartbeat,
+                "step": self.step}
 
 
 @dataclass(frozen=True)
@@ -198,6 +207,7 @@ class Schedule:
                 io=ts.get_float("io", Timeouts.io, min_exclusive=0.0, unit="s"),
                 heartbeat=ts.get_float("heartbeat", Timeouts.heartbeat, min_exclusive=0.0,
                                        unit="s"),
+                step=ts.get_float("step", None, min_exclusive=0.0, unit="s"),
             )
             ts.reject_unknown()
             if timeouts.heartbeat * 3.0 > timeouts.io:

@@ -283,3 +283,47 @@ def test_children_die_with_the_orchestrator(tmp_path):
     rc, text = run(case, out)
     assert rc == 0, text
     assert not fifo.exists()
+
+
+def test_a_live_peer_that_never_progresses_is_named(tmp_path):
+    """Issue 13.7: the fake flow hangs in its step 3 but its heartbeat thread goes on;
+    with [coupling.timeouts] step = 3 s the mech side stops waiting and names it
+    (exit 7, the message says the flow solver is alive but has not reached the sync
+    point), and mldpm-run blames the flow solver, within 3 s + the 5 s grace + slack."""
+    case = write_case(tmp_path, "hang_at_step = 3\nhang_role = 'flow'\n",
+                      "[coupling.timeouts]\nstep = 3.0\nio = 30.0\n")
+    t0 = time.monotonic()
+    code, out = run(case, tmp_path / "out", timeout=60)
+    assert time.monotonic() - t0 < 25.0
+    assert code != 0
+    assert "the flow solver is alive (it sends heartbeats) but has not reached sync point" in out
+    assert "the flow solver failed" in out, out[-2000:]
+
+
+def test_a_stopped_solver_is_named_not_its_waiting_peer(tmp_path):
+    """Issue 13.7: SIGSTOP of the mech solver: it sends no heartbeats, the flow side
+    times out after io = 3 s, and mldpm-run names mech as the culprit."""
+    case = write_case(tmp_path, "step_sleep = 0.3\n", "[coupling.timeouts]\nio = 3.0\n")
+    out = tmp_path / "out"
+    p = start(case, out)
+    deadline = time.monotonic() + 30
+    pid = None
+    while time.monotonic() < deadline and pid is None:
+        log = out / "flow.log"
+        if log.exists():
+            for ln in log.read_text().splitlines():
+                if ln.startswith("[flow] init sync ok with mech (pid "):
+                    pid = int(ln.split("(pid ")[1].split(")")[0])
+        time.sleep(0.05)
+    assert pid is not None
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        so, se = p.communicate(timeout=60)
+    finally:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    text = so + se
+    assert "the mech solver is stopped" in text, text[-2000:]
+    assert "the mech solver failed" in text, text[-2000:]

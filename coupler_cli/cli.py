@@ -172,6 +172,58 @@ def validate(case: Case, modules: dict) -> Plan:
     return Plan(case, mode, schedule, modules, name, notes)
 
 
+#: measured on the shipped prisms: tets per node (4.8), facets per tet (12), the explicit
+#: step as a fraction of d_min / c_p (0.85-1.03 with the default safety factor 0.8), and
+#: the facet loop's throughput with 2 threads [facet updates / s] (benchmarks/mech_kernel.py)
+_TETS_PER_NODE, _FACETS_PER_TET, _DT_PER_DMIN_OVER_CP, _FACET_RATE = 4.8, 12, 0.9, 3.0e7
+#: passes per window of the implicit scheme on the shipped Terzaghi cases (2.5)
+_IMPLICIT_PASSES = 2.5
+
+
+def check_plan(plan: Plan) -> list[str]:
+    """``mldpm-run --check``: what a run would do and roughly cost (nothing is run)."""
+    from mesh_gen.params import (
+        MESH_BYTES_PER_NODE,
+        RUN_MEMORY_FACTOR,
+        MeshParams,
+        estimated_nodes,
+        machine_memory,
+        read_mesh_params,
+    )
+
+    case, sched = plan.case, plan.schedule
+    lines = [f"case {plan.name!r}: {plan.mode}; {sched.describe()}"]
+    if not case.has("mesh"):
+        return lines
+    params = read_mesh_params(case)
+    if not isinstance(params, MeshParams):
+        lines.append("mesh: from the deck (sizes as the deck's)")
+        return lines
+    nodes = estimated_nodes(params)
+    tets = _TETS_PER_NODE * nodes
+    facets = _FACETS_PER_TET * tets
+    need = nodes * MESH_BYTES_PER_NODE * RUN_MEMORY_FACTOR
+    have = machine_memory()
+    lines.append(f"mesh (estimate, +-20 %): about {nodes:.3g} particles, {tets:.3g} tets, "
+                 f"{facets:.3g} facets; memory about {need / 1e9:.2g} GB of "
+                 f"{have / 1e9:.3g} GB")
+    if plan.mode in ("two-way", "mech") and case.has("mech"):
+        from mech_solver.settings import read_settings
+
+        ms = read_settings(case)
+        mat = ms.material
+        c_p = (mat.E0 * max(1.0, mat.k_d, mat.H_c0, mat.H_c1) / mat.rho_s) ** 0.5
+        dt = ms.time.dt or (ms.time.safety_factor / 0.8) * _DT_PER_DMIN_OVER_CP * \
+            params.d_min * ms.time.mass_scale ** 0.5 / c_p
+        steps = sched.t_sim / dt
+        passes = _IMPLICIT_PASSES if sched.scheme == "implicit" else 1.0
+        wall = steps * facets * passes / _FACET_RATE
+        lines.append(f"mechanics (estimate, +-50 %): dt about {dt:.3g} s, {steps:.3g} explicit "
+                     f"steps{f' x {passes:g} passes per window' if passes > 1 else ''}, "
+                     f"about {wall:.3g} s of facet loop at {_FACET_RATE:.2g} facet updates/s")
+    return lines
+
+
 # ---------------------------------------------------------------------- mesh
 def _mesh(case: Case, out: Path) -> tuple[Path | None, str, dict]:
     """(mesh path, mesh hash, counts); (None, "", {}) when the case has no [mesh]."""
@@ -889,7 +941,10 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
 @click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None,
               help="Continue the run in this folder from its last checkpoint "
                    "([coupling] checkpoint_every).")
-def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir):
+@click.option("--check", "check_only", is_flag=True,
+              help="Validate everything and print the plan and its estimated size and cost; "
+                   "run nothing (exit code as a run that would fail: 3 for a bad case).")
+def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, check_only):
     """Run a coupled (or one-way) M-LDPM case: validate, mesh, launch both solvers."""
     for p in pythonpath:
         if p not in sys.path:
@@ -900,6 +955,22 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
     except CaseError as exc:
         _say(f"error: {exc}")
         sys.exit(EXIT_CASE)
+    if check_only:
+        modules = {"mech": mech_module, "flow": flow_module}
+        try:
+            variants = sweep_variants(case) if sweep and case.has("sweep") else [({}, None)]
+            for values, data in variants:
+                vcase = case
+                if data is not None:
+                    vcase = Case.from_text(tomlwrite.dumps(data), case.path)
+                    _say(f"variant {values}:")
+                for line in check_plan(validate(vcase, modules)):
+                    _say(("  " if values else "") + line)
+        except CaseError as exc:
+            _say(f"error: {exc}")
+            sys.exit(EXIT_CASE)
+        _say("mldpm-run --check: the case is valid; nothing was run")
+        sys.exit(EXIT_OK)
     if resume_dir is not None:
         if sweep or (out is not None and Path(out) != Path(resume_dir)):
             _say("error: --resume RUN_DIR is the results folder; do not combine it with "

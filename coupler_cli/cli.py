@@ -394,8 +394,8 @@ class Display:
             s = f"{c.role}:"
             if p.get("t") is not None:
                 s += f" t={p['t']:.3g}s"
-            if p.get("step") is not None:
-                s += f" n={p['step']}"
+            if p.get("step") is not None:  # the solver's own (sub)steps, never sync points
+                s += f" steps={p['step']}"
             frac = p.get("frac")
             if c.sync.get("step") is not None and self.n_steps:
                 frac = max(frac or 0.0, c.sync["step"] / self.n_steps)

@@ -118,7 +118,7 @@ def run_standalone(solver, schedule: Schedule) -> dict:
             solver.advance_to(t_k)
             if schedule.is_output(k):
                 solver.write_output()
-            prog.update(step=k, t=t_k, force=k == schedule.n_steps, n_steps=schedule.n_steps)
+            prog.update(t=t_k, sync=k, force=k == schedule.n_steps, n_steps=schedule.n_steps)
         ok = True
     finally:
         if not ok:
@@ -540,7 +540,7 @@ def _report(prog, sync: _Sync, scheme, schedule: Schedule) -> None:
     extra = {}
     if schedule.scheme == "implicit":
         extra["iterations"] = scheme.iterations[-1]
-    prog.update(step=k, t=schedule.time(k), force=k == schedule.n_steps,
+    prog.update(t=schedule.time(k), sync=k, force=k == schedule.n_steps,
                 n_steps=schedule.n_steps, wait=round(sync.wait, 3), **extra)
     _progress.emit_event("sync", step=k, t=schedule.time(k), n_steps=schedule.n_steps,
                          wait=sync.wait, **extra)

@@ -137,6 +137,9 @@ class FlowSolver:
         self.p_lagged = np.full(g.n_tets, self.cfg.p_init)
         #: fixed-stress beta = b^2 / K_dr [1/Pa]; 0: off
         self.fixed_stress_beta = 0.0
+        #: max |p| at the end of the last (up to 20) coupling steps, to tell a run-away
+        #: coupling from a hard flow step when Newton fails [Pa]
+        self._window_p_max: list[float] = []
         self.writer: FlowWriter | None = None
         self.progress = Progress("flow", t_end=self.schedule.t_sim)
         self._wall0 = time.monotonic()
@@ -215,6 +218,7 @@ class FlowSolver:
                                  mass_err=self._mass_error())
         if self._peer:
             self.inputs_peer.end_step()
+        self._window_p_max = (self._window_p_max + [float(np.max(np.abs(self.p)))])[-20:]
         self.t_mech = t_mech
 
     def set_fixed_stress(self, beta: float) -> None:
@@ -324,10 +328,20 @@ class FlowSolver:
         self._flux_rates(t_next)
         res = self.model.newton(self.p, step)
         if not res.converged:
+            hint = "use a smaller [flow.time] dt or raise [flow.solver] newton_max_iter"
+            past = self._window_p_max
+            p_max = float(np.max(np.abs(self.p))) if self.p.size else 0.0
+            if self._peer and len(past) >= 4 and p_max > 3.0 * max(past[: len(past) // 2]):
+                # the residual stalls at round-off of a pressure field that ran away over
+                # the last windows: the staggered coupling is unstable, not the flow step
+                hint = (f"max |p| grew from {max(past[: len(past) // 2]):.3g} Pa to {p_max:.3g}"
+                        f" Pa over the last {len(past)} coupling steps: the coupling is "
+                        "unstable; use [coupling] scheme = \"implicit\" (docs/coupling.md), "
+                        "or fewer exchanges")
             raise NewtonDivergence(
                 f"flow: Newton did not converge at t_f = {t_next:g} s in {res.iterations} "
                 f"iterations (residuals {', '.join(f'{r:.2e}' for r in res.residuals[-4:])}); "
-                "use a smaller [flow.time] dt or raise [flow.solver] newton_max_iter")
+                + hint)
         self.last_newton = res
         ws = self.model._ws
         # ---- commit

@@ -51,6 +51,7 @@ names and lengths must match the handshake counts.
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import sys
@@ -618,7 +619,30 @@ def main_guard(fn: Callable[[], object]) -> int:
         return EXIT_OK
     except BaseException as exc:
         code = exit_code_for(exc)
+        if _disk_full(exc):
+            # HDF5 crashes (SIGSEGV) when it later releases a file whose write failed
+            # for lack of space: say so and leave without running the finalizers; the
+            # peer has had the abort
+            _log(f"error: no space left on device while writing results ({exc}); free space "
+                 "or choose another --out (the results file may be unreadable: HDF5 does not survive a failed write)")
+            try:
+                sys.stderr.flush()
+                sys.stdout.flush()
+            finally:
+                os._exit(code)
         if not isinstance(exc, (IpcError, KeyboardInterrupt)) and code != 3:
             traceback.print_exc()
         _log(f"error: {_error_text(exc)}")
         return code
+
+
+def _disk_full(exc: BaseException) -> bool:
+    """Whether ``exc`` (or an exception it came from) is ENOSPC."""
+    seen = 0
+    while exc is not None and seen < 8:
+        # h5py raises ENOSPC as OSError, or as RuntimeError quoting HDF5's errno
+        if (isinstance(exc, OSError) and exc.errno == errno.ENOSPC) or \
+                "No space left on device" in str(exc):
+            return True
+        exc, seen = exc.__cause__ or exc.__context__, seen + 1
+    return False

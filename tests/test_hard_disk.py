@@ -94,3 +94,54 @@ def test_mldpm_run_on_a_full_tmpfs(tmp_path, free):
         assert not [n for n in (os.listdir(out) if out.is_dir() else []) if n.endswith(".tmp")]
     finally:
         subprocess.run(["umount", "-l", str(small)], capture_output=True, timeout=10)
+
+
+MECH_CASE = """
+[case]
+name = "full"
+mode = "mech"
+[mesh]
+geometry = "prism"
+seed = 3
+size = [0.04, 0.04, 0.08]
+[mesh.aggregates]
+d_min = 0.01
+d_max = 0.02
+volume_fraction = 0.4
+[mech.material]
+rho_s = 2400.0
+E0 = 3.0e10
+alpha = 0.3
+elastic_only = true
+[mech.time]
+mass_damping = 1.0e5
+[[mech.bc]]
+set = "bottom"
+components = ["uz"]
+[coupling]
+t_sim = 1.0e-4
+n_sync = 20
+n_output = 20
+"""
+
+
+@pytest.mark.parametrize("size", ["200k", "1m"])
+def test_mech_solver_on_a_full_disk_exits_cleanly(tmp_path, size):
+    """The mechanical solver on a real full tmpfs: HDF5 segfaulted (exit -11) when it
+    released the file whose write had failed; now it exits 1 with a clear message
+    (the peer, if any, got the abort first). 200k fails while creating mech.h5, 1m
+    after some frames."""
+    small = tmp_path / "small"
+    if not _mount_tmpfs(small, size):
+        pytest.skip("cannot mount a tmpfs here (not root)")
+    try:
+        case = tmp_path / "mech.toml"
+        case.write_text(MECH_CASE)
+        env = dict(ENV, MLDPM_CACHE=str(tmp_path / "cache"))
+        p = subprocess.run([sys.executable, "-m", "mech_solver", str(case), "--out",
+                            str(small / "out")], env=env, capture_output=True, text=True,
+                           timeout=180)
+        assert p.returncode == 1, (p.returncode, p.stderr[-2000:])
+        assert "no space left on device while writing results" in p.stderr
+    finally:
+        subprocess.run(["umount", "-l", str(small)], capture_output=True, timeout=10)

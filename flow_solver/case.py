@@ -195,7 +195,7 @@ def read_history(sec: Section, unit: str, typical: tuple | None, default_start: 
         return _table(sec, unit, typical)
     value = sec.get_float(value_key, typical=typical, unit=unit)
     if kind == "ramp":
-        t_ramp = sec.get_float("t_ramp", min_exclusive=0.0, unit="s")
+        t_ramp = sec.get_float("t_ramp", min_exclusive=0.0, typical=(1e-9, 1e13), unit="s")
         start = sec.get_float("start", default_start, typical=typical, unit=unit)
         return History("ramp", value=value, start=start, t_ramp=t_ramp)
     return History("constant", value=value)
@@ -315,7 +315,7 @@ def validate_case(case: Case, mesh=None) -> FlowConfig:
     tsec = top.subsection("time")
     if tsec.has("dt") and tsec.has("n_substeps"):
         raise tsec.error("n_substeps", "give either dt or n_substeps, not both")
-    dt = tsec.get_float("dt", min_exclusive=0.0, unit="s") if tsec.has("dt") else None
+    dt = tsec.get_float("dt", min_exclusive=0.0, typical=(1e-12, 1e13), unit="s") if tsec.has("dt") else None
     n_sub = tsec.get_int("n_substeps", 1, min=1)
     tsec.reject_unknown()
 

@@ -138,13 +138,14 @@ class Schedule:
             Naming the file, the key and the fix.
         """
         sec = case.section("coupling")
-        t_sim = sec.get_float("t_sim", min_exclusive=0.0, unit="s")
-        k_time = sec.get_float("k_time", 1.0, min_exclusive=0.0)
+        t_sim = sec.get_float("t_sim", min_exclusive=0.0, typical=(1e-9, 1e9), unit="s")
+        k_time = sec.get_float("k_time", 1.0, min_exclusive=0.0, typical=(1e-9, 1e14))
         scheme = sec.get_str("scheme", "jacobi", choices=SCHEMES)
         stabilization = sec.get_str("stabilization", "none", choices=STABILIZATIONS)
         k_dr = None
         if sec.has("drained_bulk_modulus"):
-            k_dr = sec.get_float("drained_bulk_modulus", min_exclusive=0.0, unit="Pa")
+            k_dr = sec.get_float("drained_bulk_modulus", min_exclusive=0.0, typical=(1e5, 1e13),
+                                 unit="Pa")
             if stabilization != "fixed-stress":
                 raise sec.error("drained_bulk_modulus", 'is used only with stabilization = '
                                 '"fixed-stress"; remove it or set that')
@@ -203,11 +204,12 @@ class Schedule:
         if sec.has("timeouts"):
             ts = sec.subsection("timeouts")
             timeouts = Timeouts(
-                open=ts.get_float("open", Timeouts.open, min_exclusive=0.0, unit="s"),
-                io=ts.get_float("io", Timeouts.io, min_exclusive=0.0, unit="s"),
+                open=ts.get_float("open", Timeouts.open, min_exclusive=0.0, max=1e7,
+                              unit="s"),
+                io=ts.get_float("io", Timeouts.io, min_exclusive=0.0, max=1e7, unit="s"),
                 heartbeat=ts.get_float("heartbeat", Timeouts.heartbeat, min_exclusive=0.0,
-                                       unit="s"),
-                step=ts.get_float("step", None, min_exclusive=0.0, unit="s"),
+                                       max=1e7, unit="s"),
+                step=ts.get_float("step", None, min_exclusive=0.0, max=1e7, unit="s"),
             )
             ts.reject_unknown()
             if timeouts.heartbeat * 3.0 > timeouts.io:

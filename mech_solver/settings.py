@@ -96,7 +96,7 @@ def read_history(sec: Section) -> History:
     if kind == "constant":
         return History.constant()
     if kind == "ramp":
-        rise = sec.get_float("rise_time", min_exclusive=0.0, unit="s")
+        rise = sec.get_float("rise_time", min_exclusive=0.0, typical=(1e-9, 1e3), unit="s")
         return History.ramp(rise)
     times = sec.get_list("times")
     values = sec.get_list("values")
@@ -246,7 +246,8 @@ def _read_bc(sec: Section, i: int) -> BCSpec:
                                    "\"displacement\" or \"velocity\"")
     else:
         unit = "m or rad" if kind == "displacement" else "m/s or rad/s"
-        value = sec.get_float("value", unit=unit)
+        value = sec.get_float("value", unit=unit,
+                              typical=(1e-12, 10.0) if kind == "displacement" else (1e-12, 1e3))
         hist = read_history(sec)
     name = sec.get_str("name", f"bc{i}_{set_name}")
     sec.reject_unknown()
@@ -302,7 +303,8 @@ def read_settings(case: Case) -> MechSettings:
         dt=dt,
         safety_factor=ts.get_float("safety_factor", 0.8, min_exclusive=0.0, max=1.0),
         force_dt=ts.get_bool("force_dt", False),
-        mass_damping=ts.get_float("mass_damping", 0.0, min=0.0, unit="1/s"),
+        mass_damping=ts.get_float("mass_damping", 0.0, min=0.0, typical=(1e-3, 1e9),
+                                  unit="1/s"),
         mass_scale=ts.get_float("mass_scale", 1.0, min=1.0, max=1e12),
         check_every=ts.get_int("check_every", 100, min=1),
     )

@@ -60,6 +60,30 @@ def test_impossible_value_refused_naming_its_key(old, new, key):
     _refused(_edit(old, new), key)
 
 
+@pytest.mark.parametrize("old, new, key", [
+    # a x 1e6 unit slip (ms or mm read as s or m) on keys that had only the +-1e15 limit
+    ("mass_damping = 8.0e4", "mass_damping = 8.0e10", "mass_damping"),
+    ("rise_time = 5.0e-4", "rise_time = 5.0e4", "rise_time"),
+    ("t_sim = 2.5e-3", "t_sim = 2.5e9", "t_sim"),
+    ("k_time = 400.0", "k_time = 4.0e14", "k_time"),
+], ids=["mass_damping", "rise_time", "t_sim", "k_time"])
+def test_unit_slip_refused_naming_its_key(old, new, key):
+    _refused(_edit(old, new), key, "plausible range")
+
+
+def test_unit_slip_on_a_bc_displacement_refused():
+    bc = DEMO + ('\n[[mech.bc]]\nset = "top"\ncomponents = ["uz"]\nkind = "displacement"\n'
+                 'value = 1.0e3\nhistory = "ramp"\nrise_time = 1.0e-3\n')
+    _refused(bc, "value", "plausible range")
+
+
+@pytest.mark.parametrize("key", ["open", "io", "heartbeat", "step"])
+def test_timeouts_have_an_upper_bound(key):
+    text = DEMO + f"\n[coupling.timeouts]\n{key} = 1e12\n"
+    with pytest.raises(CaseError, match=key):
+        Schedule.from_case(Case.from_text(text))
+
+
 def test_timeout_nan_does_not_disable_hang_detection():
     text = DEMO + "\n[coupling.timeouts]\nio = nan\n"
     with pytest.raises(CaseError, match="io"):

@@ -74,7 +74,26 @@ def case_text(mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
     c = float(re.search(r"(?m)^mass_damping\s*=\s*([0-9.eE+-]+)", text).group(1))
     text = re.sub(r"(?m)^mass_damping\s*=.*$", f"mass_damping = {c * damping:.6g}", text)
     for key, factor in (scale or {}).items():
+        text = scale_mech_time(text, factor) if key == "mech_time" else \
+            scale_key(text, key, factor)
+    return text
+
+
+def scale_mech_time(text: str, factor: float) -> str:
+    """The paper's time scaling refined: ``factor`` x more mechanical time for the same
+    physical problem (t_sim, rise_time and output_times x factor, k_time / factor), so
+    the explicit mechanics runs ``factor`` x more steps per window and its
+    quasi-static lag c / omega^2 shrinks ``factor`` x against the flow's time."""
+    for key in ("t_sim", "rise_time"):
         text = scale_key(text, key, factor)
+    text = scale_key(text, "k_time", 1.0 / factor)
+
+    def repl(m):
+        vals = [float(v) * factor for v in m.group(2).split(",")]
+        return m.group(1) + ", ".join(f"{v:.9g}" for v in vals) + "]"
+    text, n = re.subn(r"(?m)^(output_times\s*=\s*\[)([^\]]*)\]", repl, text)
+    if not n:
+        raise SystemExit("--scale mech_time: no 'output_times = [...]' line in the case")
     return text
 
 
@@ -118,7 +137,8 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", help="run in this folder and keep the results")
     ap.add_argument("--scale", action="append", default=[], metavar="KEY=F1,F2",
                     help="multiply the case's KEY by each factor (e.g. M_b=1,4,16: the "
-                         "coupling gain b^2 M_b / H grows with M_b); one row per factor")
+                         "coupling gain b^2 M_b / H grows with M_b); one row per factor; "
+                         "mech_time=F: F x more mechanical time for the same physical run")
     a = ap.parse_args(argv)
     scales = [{}]
     for item in a.scale:

@@ -111,17 +111,46 @@ def test_profiles_csv_and_figure(run_dir):
     assert (out / T.FIGURE).stat().st_size > 10_000
 
 
-def test_sweep_mean(run_dir, tmp_path):
-    """run_sweep over two 'seeds' (the same run twice) reproduces that run's errors."""
+def test_sweep_mean(run_dir, tmp_path, monkeypatch):
+    """run_sweep's seed statistics: the run and a copy of it whose errors are 3x and whose
+    pressures are shifted by 1 % of the norm give mean 2x, min 1x, max 3x, and the
+    seed-mean profile's error is recomputed from the mean profile (not averaged)."""
+    import copy
+
     mode, out = run_dir
+    evaluate, calls = T.evaluate, []
+
+    def fake(case, d):
+        ev = evaluate(case, d)
+        calls.append(1)
+        if len(calls) % 2 == 0:      # the second "seed": same geometry, other numbers
+            ev = copy.deepcopy(ev)
+            for row in ev["errors"]["times"]:
+                for k in ("pressure_rel_l2", "displacement_rel_l2", "settlement_rel_err"):
+                    row[k] *= 3.0
+            ev["profiles"]["p_sim"] = (np.asarray(ev["profiles"]["p_sim"])
+                                       + 0.01 * abs(ev["errors"]["pressure_norm_Pa"]))
+        return ev
+
+    monkeypatch.setattr(T, "evaluate", fake)
     results = [{"values": {"mesh.seed": s}, "dir": str(out), "exit_code": 0} for s in (1, 2)]
     made = T.run_sweep(Case.load(out / "case.toml"), tmp_path, results)
     summ = json.loads((tmp_path / "errors_mean.json").read_text())
     (group,) = summ.values()
-    one = json.loads((out / "errors.json").read_text())
-    for row, ref in zip(group["times"], one["times"], strict=True):
-        assert row["pressure_rel_l2"]["mean"] == pytest.approx(ref["pressure_rel_l2"])
-        assert row["pressure_rel_l2"]["max"] == row["pressure_rel_l2"]["min"]
+    assert group["seeds"] == [1, 2]
+    one = evaluate(Case.load(out / "case.toml"), out)
+    norm = abs(one["errors"]["pressure_norm_Pa"])
+    for j, (row, ref) in enumerate(zip(group["times"], one["errors"]["times"], strict=True)):
+        for k in ("pressure_rel_l2", "displacement_rel_l2", "settlement_rel_err"):
+            assert row[k]["mean"] == pytest.approx(2.0 * ref[k], rel=1e-12)
+            assert row[k]["min"] == pytest.approx(ref[k], rel=1e-12)
+            assert row[k]["max"] == pytest.approx(3.0 * ref[k], rel=1e-12)
+        pm = np.asarray(one["profiles"]["p_sim"][j]) + 0.005 * norm
+        pa = np.asarray(one["profiles"]["p_ana"][j])
+        ok = np.isfinite(pm) & np.isfinite(pa)
+        want = np.sqrt(np.mean((pm[ok] - pa[ok]) ** 2)) / norm
+        assert row["pressure_rel_l2_of_mean"] == pytest.approx(want, rel=1e-9)
+        assert row["pressure_rel_l2_of_mean"] != pytest.approx(ref["pressure_rel_l2"], rel=1e-3)
     assert any(p.suffix == ".png" for p in made)
 
 

@@ -24,7 +24,9 @@ Layout of ``flow.h5``::
 
 Volumes are at the reference density (mass / rho_0). Every frame is flushed,
 so a crashed run leaves a readable file. ``flow.xdmf`` shows the flow nodes as
-points carrying ``p`` over time (ParaView: open the .xdmf, "Xdmf3 Reader").
+points carrying ``p`` over time; it is written by :mod:`mesh_gen.xdmf` (the one
+XDMF writer) over virtual views of each frame in ``flow.vis.h5`` (nothing copied),
+and opens in ParaView's legacy and Xdmf3 readers alike.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ import h5py
 import numpy as np
 
 from ipc.version import git_commit, package_version
+from mesh_gen.xdmf import Series, TimeSeries
 
 FORMAT_VERSION = 1
 MASS_KEYS = ("storage_change", "net_inflow", "content_change", "error", "tolerance")
@@ -52,6 +55,7 @@ class FlowWriter:
         self.n_el = geom.n_elements
         self.set_names = list(set_names)
         self.times: list[float] = []
+        self._xdmf: TimeSeries | None = None
         self.h5 = h5py.File(self.path, "w")
         a = self.h5.attrs
         a["format"] = "mldpm-flow"
@@ -113,29 +117,16 @@ class FlowWriter:
             self._write_xdmf()
 
     def _write_xdmf(self) -> None:
-        h5name = self.path.name
-        n, nt = self.n_nodes, len(self.times)
-        grids = []
-        for i, t in enumerate(self.times):
-            grids.append(f"""      <Grid Name="flow_{i}" GridType="Uniform">
-        <Time Value="{t:.12g}"/>
-        <Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1"/>
-        <Geometry GeometryType="XYZ">
-          <DataItem Dimensions="{n} 3" NumberType="Float" Precision="8" Format="HDF">{h5name}:/lattice/node_coords</DataItem>
-        </Geometry>
-        <Attribute Name="p" AttributeType="Scalar" Center="Node">
-          <DataItem ItemType="HyperSlab" Dimensions="1 {n}" Type="HyperSlab">
-            <DataItem Dimensions="3 2" Format="XML">{i} 0 1 1 1 {n}</DataItem>
-            <DataItem Dimensions="{nt} {n}" NumberType="Float" Precision="8" Format="HDF">{h5name}:/frames/pressure</DataItem>
-          </DataItem>
-        </Attribute>
-      </Grid>""")
-        text = ("<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n  <Domain>\n"
-                "    <Grid Name=\"flow\" GridType=\"Collection\" CollectionType=\"Temporal\">\n"
-                + "\n".join(grids) + "\n    </Grid>\n  </Domain>\n</Xdmf>\n")
-        tmp = self.xdmf.with_suffix(".xdmf.tmp")
-        tmp.write_text(text)
-        tmp.replace(self.xdmf)
+        """flow.xdmf (+ flow.vis.h5) for every frame so far, by :mod:`mesh_gen.xdmf`."""
+        if self._xdmf is None:
+            n = self.n_nodes
+            self._xdmf = TimeSeries(self.xdmf, self.path, [Series(
+                "flow", "flow_", "Polyvertex", n, "/lattice/node_coords", n,
+                nodes_per_element=1, fields=(("p", "/frames/pressure", (n,), "Node"),))])
+        if len(self._xdmf.times) + 1 == len(self.times):
+            self._xdmf.add_frame(self.times[-1])
+        else:
+            self._xdmf.rebuild(self.times)
 
     def close(self, summary: dict | None = None) -> None:
         if self.h5 is None:

@@ -25,10 +25,12 @@ after each frame, so a killed run keeps every frame it wrote)::
     /energy/<name>          (n_frames,) external, internal, elastic, dissipated,
                             kinetic, damping [J]
 
-``mech.xdmf`` (rewritten after each frame) holds two temporal collections
-that reference these datasets (hyperslabs per frame, nothing copied):
-``mech``, the particles with displacement and rotation, and ``facets``, the
-facet triangles with strain, traction, crack_opening and damage per cell.
+``mech.xdmf`` (rewritten after each frame by :mod:`mesh_gen.xdmf`, the one XDMF
+writer) holds two temporal collections over these datasets: ``mech``, the
+particles with displacement and rotation, and ``facets``, the facet triangles
+with strain, traction, crack_opening and damage per cell. Each frame of a field
+is a virtual dataset in ``mech.vis.h5`` mapping that frame of mech.h5 (nothing
+copied), which ParaView's legacy and Xdmf3 readers all read.
 
 The damage indicator is the loss of secant stiffness in the effective
 strain/stress of Eqs. 3-4, ``e_eff = sqrt(e_N^2 + alpha (e_M^2 + e_L^2))``,
@@ -41,6 +43,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from mesh_gen.xdmf import Series, TimeSeries
 
 FACET_VECTORS = ("strain", "traction", "crack_opening")
 ENERGY_NAMES = ("external", "internal", "elastic", "dissipated", "kinetic", "damping")
@@ -70,6 +74,7 @@ class MechWriter:
         self.n_p, self.n_t, self.n_f = mesh.particles.n, mesh.tets.n, mesh.facets.n
         self.bc_names = list(bc_names)
         self.times: list[float] = []
+        self._xdmf: TimeSeries | None = None
         self.h5 = h5py.File(self.path, "w")
         for k, v in attrs.items():
             self.h5.attrs[k] = v
@@ -131,7 +136,9 @@ class MechWriter:
         self.h5.flush()
         self.times.append(float(t))
         if self.xdmf:
-            self.write_xdmf()
+            if self._xdmf is None:
+                self._xdmf = self._series()
+            self._xdmf.add_frame(float(t))
 
     def resume_frames(self, old_path: Path, n_frames: int) -> None:
         """Take the first ``n_frames`` frames of an earlier ``mech.h5`` (a resumed run)."""
@@ -142,60 +149,32 @@ class MechWriter:
         if self.xdmf and self.times:
             self.write_xdmf()
 
+    def _series(self) -> TimeSeries:
+        n, nf = self.n_p, self.n_f
+        series = [Series("mech", "frame", "Polyvertex", n, "/mesh/coords", n,
+                         nodes_per_element=1,
+                         fields=(("displacement", "/particles/displacement", (n, 3), "Node"),
+                                 ("rotation", "/particles/rotation", (n, 3), "Node")))]
+        if self.facets:
+            series.append(Series(
+                "facets", "facets", "Triangle", nf, "/mesh/facet_points", 3 * nf,
+                connectivity=("/mesh/facet_triangles", (nf, 3), np.dtype(np.int64)),
+                fields=tuple((f, f"/facets/{f}", (nf, 3), "Cell") for f in FACET_VECTORS)
+                + (("damage", "/facets/damage", (nf,), "Cell"),)))
+        return TimeSeries(self.dir / "mech.xdmf", self.path, series)
+
     def write_xdmf(self) -> None:
-        """mech.xdmf: two temporal collections over mech.h5, no data copied.
+        """mech.xdmf (+ mech.vis.h5) for every frame written so far, nothing copied.
 
         ``mech``: the particles as points with displacement and rotation;
         ``facets`` (with ``[mech.output] facets``): the facet triangles with
         strain, traction, crack_opening (vectors) and damage (scalar) per cell.
-        Each frame's attribute is a hyperslab of the frame-first dataset.
+        Each frame's attribute is a virtual dataset of mech.vis.h5 mapping that
+        frame of the frame-first dataset (:class:`mesh_gen.xdmf.TimeSeries`).
         """
-        h5, nt = self.path.name, len(self.times)
-
-        def hdf(ds, shape, kind="Float"):
-            dims = " ".join(map(str, shape))
-            return (f'<DataItem Dimensions="{dims}" Format="HDF" NumberType="{kind}" '
-                    f'Precision="8">{h5}:{ds}</DataItem>')
-
-        def attr(name, ds, shape, i, center):
-            # frame i of ds (nt, *shape): start (i, 0..), stride 1, count (1, *shape)
-            rank = 1 + len(shape)
-            slab = " ".join(map(str, (i, *[0] * len(shape), *[1] * rank, 1, *shape)))
-            kind = "Vector" if len(shape) == 2 else "Scalar"
-            return (f'<Attribute Name="{name}" AttributeType="{kind}" Center="{center}">'
-                    f'<DataItem ItemType="HyperSlab" Dimensions="{" ".join(map(str, shape))}">'
-                    f'<DataItem Dimensions="3 {rank}" Format="XML">{slab}</DataItem>'
-                    f'{hdf(ds, (nt, *shape))}</DataItem></Attribute>')
-
-        def collection(name, frame_name, static, fields, center):
-            grids = "".join(
-                f'<Grid Name="{frame_name}{i}" GridType="Uniform"><Time Value="{t:.12g}"/>'
-                + static + "".join(attr(a, ds, shape, i, center) for a, ds, shape in fields)
-                + "</Grid>" for i, t in enumerate(self.times))
-            return (f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">'
-                    f"{grids}</Grid>")
-
-        n, nf = self.n_p, self.n_f
-        parts = [collection(
-            "mech", "frame",
-            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>'
-            f'<Geometry GeometryType="XYZ">{hdf("/mesh/coords", (n, 3))}</Geometry>',
-            [("displacement", "/particles/displacement", (n, 3)),
-             ("rotation", "/particles/rotation", (n, 3))], "Node")]
-        if self.facets:
-            parts.append(collection(
-                "facets", "facets",
-                f'<Topology TopologyType="Triangle" NumberOfElements="{nf}">'
-                f'{hdf("/mesh/facet_triangles", (nf, 3), "Int")}</Topology>'
-                f'<Geometry GeometryType="XYZ">{hdf("/mesh/facet_points", (3 * nf, 3))}'
-                "</Geometry>",
-                [(f, f"/facets/{f}", (nf, 3)) for f in FACET_VECTORS]
-                + [("damage", "/facets/damage", (nf,))], "Cell"))
-        text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain>'
-                + "\n".join(parts) + "</Domain></Xdmf>\n")
-        tmp = self.dir / "mech.xdmf.tmp"
-        tmp.write_text(text)
-        tmp.replace(self.dir / "mech.xdmf")
+        if self._xdmf is None:
+            self._xdmf = self._series()
+        self._xdmf.rebuild(self.times)
 
     def close(self, summary: dict | None = None) -> None:
         if self.h5 is None:

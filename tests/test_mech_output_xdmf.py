@@ -3,12 +3,14 @@
 A standalone ``mldpm-mech`` run of test_mech_case's small prism (3 output frames) is parsed
 with ``xml.etree``:
 
-* every HDF ``DataItem`` names a dataset of mech.h5 whose shape equals its
-  ``Dimensions`` exactly (the XDMF is rewritten after each frame, so after the
-  run it describes all frames);
-* every hyperslab in the i-th grid of a temporal collection selects frame i
-  of a frame-first dataset: start (i, 0, ..), stride 1, count
-  (1, *Dimensions), i.e. exactly ``ds[i]``;
+* every HDF ``DataItem`` names a dataset of mech.h5 or mech.vis.h5 whose shape
+  equals its ``Dimensions`` exactly (the XDMF is rewritten after each frame, so
+  after the run it describes all frames);
+* every attribute in the i-th grid of a temporal collection is a virtual dataset
+  of mech.vis.h5 (mesh_gen.xdmf.TimeSeries) whose one source is frame i of the
+  frame-first dataset of mech.h5 its ``<Information Name="source">`` names,
+  selected exactly (bounds (i, 0, ..) to (i, n - 1, ..)), and which reads back
+  ``ds[i]`` bitwise;
 * the particle collection keeps its frames; the facet collection has one
   Triangle grid per frame at the frame's time, whose geometry is the mesh's
   facet vertices (bitwise) and which carries one attribute per facet field
@@ -56,10 +58,10 @@ def _dims(item):
     return tuple(int(x) for x in item.get("Dimensions").split())
 
 
-def _dataset(h5, item):
+def _dataset(files, item):
     fname, path = item.text.strip().split(":")
-    assert fname == "mech.h5"
-    return h5[path]
+    assert fname in files, fname
+    return files[fname][path]
 
 
 def _collections(root):
@@ -68,30 +70,35 @@ def _collections(root):
 
 def test_every_data_item_matches_its_dataset(tmp_path, mesh_file):
     out, root = _run(tmp_path, mesh_file)
-    n_slabs = 0
-    with h5py.File(out / "mech.h5") as h5:
+    n_views = 0
+    with h5py.File(out / "mech.h5") as h5, h5py.File(out / "mech.vis.h5") as vis:
+        files = {"mech.h5": h5, "mech.vis.h5": vis}
         n_frames = h5["time"].shape[0]
         assert n_frames == 3
         for item in root.iter("DataItem"):
-            if item.get("Format") == "HDF":
-                assert _dims(item) == _dataset(h5, item).shape, item.text
+            assert item.get("Format") == "HDF"
+            assert _dims(item) == _dataset(files, item).shape, item.text
         for col in _collections(root).values():
             frames = col.findall("Grid")
             assert len(frames) == n_frames
             for i, grid in enumerate(frames):
-                for item in grid.iter("DataItem"):
-                    if item.get("ItemType") != "HyperSlab":
-                        continue
-                    sel, src = item.findall("DataItem")
-                    ds = _dataset(h5, src)
-                    rank = len(ds.shape)
-                    assert _dims(sel) == (3, rank)
-                    start, stride, count = np.array(sel.text.split(), dtype=int).reshape(3, rank)
-                    assert start[0] == i and not start[1:].any() and (stride == 1).all()
-                    assert tuple(count) == (1, *_dims(item)) == (1, *ds.shape[1:])
-                    n_slabs += 1
+                for a in grid.findall("Attribute"):
+                    item = a.find("DataItem")
+                    view = _dataset(files, item)
+                    assert item.text.startswith("mech.vis.h5:") and view.is_virtual
+                    (src,) = view.virtual_sources()
+                    source = a.find("Information").get("Value")
+                    assert source == f"mech.h5:{src.dset_name}[{i}]"
+                    assert src.file_name == "mech.h5"
+                    ds = h5[src.dset_name]
+                    lo, hi = src.src_space.get_select_bounds()
+                    assert lo == (i, *[0] * (ds.ndim - 1))
+                    assert hi == (i, *[d - 1 for d in ds.shape[1:]])
+                    assert view.shape == ds.shape[1:]
+                    assert np.array_equal(view[()], ds[i])
+                    n_views += 1
     # 3 frames x (2 particle + 4 facet attributes)
-    assert n_slabs == 3 * 6
+    assert n_views == 3 * 6
 
 
 def test_facet_grid_one_attribute_per_field_per_time(tmp_path, mesh_file):
@@ -110,7 +117,7 @@ def test_facet_grid_one_attribute_per_field_per_time(tmp_path, mesh_file):
     for name in ("mech", "facets"):
         frames = cols[name].findall("Grid")
         assert [float(g.find("Time").get("Value")) for g in frames] == pytest.approx(
-            times, rel=1e-11)
+            times, rel=1e-15)
     for i, g in enumerate(cols["facets"].findall("Grid")):
         topo = g.find("Topology")
         assert topo.get("TopologyType") == "Triangle" and int(topo.get("NumberOfElements")) == nf
@@ -119,9 +126,7 @@ def test_facet_grid_one_attribute_per_field_per_time(tmp_path, mesh_file):
         for a in attrs:
             assert a.get("AttributeType") == FACET_FIELDS[a.get("Name")]
             assert a.get("Center") == "Cell"
-            slab = a.find("DataItem")
-            assert slab.findall("DataItem")[1].text.strip() == f"mech.h5:/facets/{a.get('Name')}"
-            assert int(slab.find("DataItem").text.split()[0]) == i
+            assert a.find("DataItem").text.strip() == f"mech.vis.h5:/facets/{a.get('Name')}/{i}"
     assert [a.get("Name") for a in cols["mech"].find("Grid").findall("Attribute")] == [
         "displacement", "rotation"]
 

@@ -94,13 +94,15 @@ def best(fn, repeat: int) -> float:
     return min(out)
 
 
-def measure(n: int, linear: str, repeat: int) -> dict:
+def measure(n: int, linear: str, repeat: int, amg_refresh: bool = True) -> dict:
     lat = structured_lattice(n, n, n, H)
     g = lat.geometry
     case = Case.from_text(CASE.format(linear=linear))
     solver = FlowSolver(case, g, None)
     solver.initialize()
     model = solver.model
+    if hasattr(model.linear, "refresh"):
+        model.linear.refresh = amg_refresh
     crack = crack_plane_facets(lat, 0, n // 2)
     openings = {"delta": 0.0}
 
@@ -119,6 +121,8 @@ def measure(n: int, linear: str, repeat: int) -> dict:
     step()  # compiles, sets the solver up
     row = {"n_cells": n, "nodes": g.n_nodes, "elements": g.n_elements,
            "unknowns": model.pattern.n_free, "linear": model.backend}
+    if hasattr(model.linear, "refresh"):
+        row["linear"] += "" if amg_refresh else "/build"
     row["step"] = best(step, repeat)
     row["newton"] = solver.last_newton.iterations
     row["cg_iterations"] = model.linear.last_iterations
@@ -127,8 +131,18 @@ def measure(n: int, linear: str, repeat: int) -> dict:
         openings["delta"] += 2e-6
         step()
 
-    row["step_cracked"] = best(cracked_step, repeat)
+    before = model.linear.stats()
+    times = []
+    for _ in range(repeat + 1):  # the first opens the crack (0 -> 2 um): a new set-up
+        t0 = time.perf_counter()
+        cracked_step()
+        times.append(time.perf_counter() - t0)
+    after = model.linear.stats()
+    row["step_crack_opens"] = times[0]
+    row["step_cracked"] = min(times[1:])
     row["newton_cracked"] = solver.last_newton.iterations
+    row["cracked_setups"] = {k: after[k] - before[k] for k in ("setups", "builds", "refreshes")
+                             if k in after}
     row["cracks"] = best(lambda: model.cracks(inputs_at(0)[0]), repeat)
     # a representative Newton system: the first one of a step from the current state
     p_old = solver.p.copy()
@@ -218,6 +232,9 @@ def main() -> None:
     ap.add_argument("--direct-max", type=int, default=20_000,
                     help="skip the direct solver above this many unknowns")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--amg-refresh", default="on",
+                    help="cg-amg set-up of a changed matrix: 'on' (Galerkin refresh of the "
+                         "kept hierarchy), 'off' (built from scratch), or 'on,off'")
     ap.add_argument("--ldpm-dmin", type=float, default=0.007,
                     help="d_min [m] of the LDPM prism of the second table (0: skip)")
     ap.add_argument("--ldpm-areas", default="projected,orthogonal",
@@ -229,17 +246,19 @@ def main() -> None:
         print("pyamg not installed: skipping cg-amg")
         solvers.remove("cg-amg")
     rows = []
-    cols = ("nodes", "linear", "assembly", "cracks", "setup", "solve", "step", "step_cracked",
-            "newton", "cg_iterations")
+    cols = ("nodes", "linear", "assembly", "cracks", "setup", "solve", "step",
+            "step_crack_opens", "step_cracked", "newton", "cg_iterations")
     print(" ".join(f"{c:>12s}" for c in cols))
     for n in sizes:
         for s in solvers:
             if s == "direct" and n ** 3 > args.direct_max:
                 continue
-            row = measure(n, s, args.repeat)
-            rows.append(row)
-            print(" ".join(f"{row[c]:>12.4g}" if isinstance(row[c], float) else f"{row[c]:>12}"
-                           for c in cols), flush=True)
+            modes = [m == "on" for m in args.amg_refresh.split(",")] if s == "cg-amg" else [True]
+            for refresh in modes:
+                row = measure(n, s, args.repeat, refresh)
+                rows.append(row)
+                print(" ".join(f"{row[c]:>12.4g}" if isinstance(row[c], float)
+                               else f"{row[c]:>12}" for c in cols), flush=True)
         auto = linalg.resolve_backend("auto", n ** 3)
         print(f"  auto at {n ** 3} unknowns -> {auto}")
     lrows = []

@@ -1,8 +1,7 @@
 """The one door to linear algebra: ``LinearSolver.setup(A)``, ``.solve(b)``.
 
 Newton (``flow_solver.newton``) sees only this interface, so a PETSc backend
-(``petsc4py`` KSP + PC) can slot in later by implementing the same methods.
-Backends:
+(``petsc4py`` KSP + PC) can slot in by implementing the same methods. Backends:
 
 * ``direct`` -- sparse LU (``scipy.sparse.linalg.splu``, COLAMD ordering).
   Exact; the factorization is reused for as long as the matrix is unchanged.
@@ -16,7 +15,10 @@ Backends:
   7 iterations whatever the size. The hierarchy is kept while the matrix
   changes (openings, dt) as long as CG needs at most ``REUSE_FACTOR`` times
   the iterations it needed right after the set-up plus ``REUSE_SLACK`` and no
-  diagonal entry moved by more than ``REUSE_DIAG_CHANGE``; then it is rebuilt.
+  diagonal entry moved by more than ``REUSE_DIAG_CHANGE``; then it is set up
+  again, and that set-up keeps the splittings and interpolations and redoes
+  only the Galerkin products (:class:`AMGCG`; a cracked step then costs a
+  fifth of a full set-up, benchmarks/flow_step.py).
 
 ``setup`` builds the factorization or preconditioner *and* sets the operator;
 ``set_operator`` swaps in a matrix with new values but the same pattern while
@@ -201,33 +203,110 @@ class AMGCG(_CG):
     CG iterations and 0.16 against 0.39 s per solve at 91k unknowns, same
     set-up time); the default symmetric Gauss-Seidel smoothing keeps the
     preconditioner symmetric, as CG needs.
+
+    Set-up reuse (``refresh``, on by default): a set-up of a matrix with the
+    pattern of the last one keeps the hierarchy's C/F splittings and
+    interpolations ``P`` and redoes only the Galerkin products ``P^T A P`` and
+    the coarse-grid inverse. Splitting and interpolation are 80-85 % of a
+    classical set-up (1.8 of 2.3 s at 216k unknowns), and a ``P`` built on a
+    cracked matrix serves later, wider openings of the same crack as well as a
+    new one: 11-12 CG iterations both ways at 91k unknowns for openings
+    2.5 um .. 10 um, 16 against 12 at 100 um, from a hierarchy built at 2 um
+    (benchmarks/flow_step.py, docs/linear-solvers.md). A refreshed hierarchy
+    whose first solve needs more than ``REUSE_FACTOR`` times the iterations of
+    the last full build plus ``REUSE_SLACK`` (a crack where there was none) is
+    rebuilt from scratch at once.
     """
 
     name = "cg-amg"
     reuse_setup = True
 
+    def __init__(self, rtol: float = 1e-10, max_iter: int = 10_000,
+                 refresh: bool = True) -> None:
+        super().__init__(rtol, max_iter)
+        self.refresh = refresh
+        self._ml = None
+        #: hierarchies built from scratch / refreshed (Galerkin products only)
+        self.n_builds = 0
+        self.n_refreshes = 0
+        #: CG iterations of the first solve after the last full build
+        self._build_iterations: int | None = None
+        self._refreshed = False
+
+    def _same_pattern(self, A) -> bool:
+        A0 = self._ml.levels[0].A
+        if A.shape != A0.shape or A.nnz != A0.nnz:
+            return False
+        return ((A.indptr is A0.indptr or np.array_equal(A.indptr, A0.indptr))
+                and (A.indices is A0.indices or np.array_equal(A.indices, A0.indices)))
+
     def _setup(self, A):
         if pyamg is None:
             raise LinearSolveError("cg-amg needs the pyamg package (pip install pyamg)")
+        A = A.tocsr()
         self.A = A
         self._setup_diag = A.diagonal()
-        self._ml = pyamg.ruge_stuben_solver(A.tocsr(), max_coarse=500)
+        if (self.refresh and self._ml is not None and self._build_iterations is not None
+                and self._same_pattern(A)):
+            self._galerkin_refresh(A)
+        else:
+            self._build(A)
+
+    def _build(self, A) -> None:
+        self._ml = pyamg.ruge_stuben_solver(A, max_coarse=500)
         self.M = self._ml.aspreconditioner(cycle="V")
+        self.n_builds += 1
+        self._build_iterations = None
+        self._refreshed = False
+
+    def _galerkin_refresh(self, A) -> None:
+        """New operators on the kept splittings and interpolations: A_l+1 = R_l A_l P_l."""
+        levels = self._ml.levels
+        levels[0].A = A
+        for fine, coarse in zip(levels[:-1], levels[1:], strict=True):
+            coarse.A = (fine.R @ fine.A @ fine.P).tocsr()
+        # the coarse-grid solver caches its pseudo-inverse on first use
+        self._ml.coarse_solver = pyamg.multilevel.coarse_grid_solver("pinv")
+        self.M = self._ml.aspreconditioner(cycle="V")
+        self.n_refreshes += 1
+        self._refreshed = True
+
+    def _budget(self) -> int:
+        return min(self.max_iter, int(REUSE_FACTOR * self._build_iterations) + REUSE_SLACK)
 
     def _solve(self, b, atol):
-        if self.setup_iterations is None or self._fresh:
-            return super()._solve(b, atol)
-        # a kept hierarchy: give it what setup_still_good allows, then rebuild
+        if self._build_iterations is None:
+            # first solve after a full build: it sets the reference
+            x = super()._solve(b, atol)
+            self._build_iterations = self.last_iterations
+            return x
+        # a kept or refreshed hierarchy: give it what a fresh build would need,
+        # else build from scratch and solve again
         full = self.max_iter
-        self.max_iter = min(full, int(REUSE_FACTOR * self.setup_iterations) + REUSE_SLACK)
+        self.max_iter = self._budget()
         try:
             return super()._solve(b, atol)
         except LinearSolveError:
-            self.setup(self.A)
             self.max_iter = full
-            return super()._solve(b, atol)
+            self.setup_with_build(self.A)
+            x = super()._solve(b, atol)
+            self._build_iterations = self.last_iterations
+            return x
         finally:
             self.max_iter = full
+
+    def setup_with_build(self, A) -> None:
+        """A set-up that builds the hierarchy from scratch (never a refresh)."""
+        t0 = time.perf_counter()
+        self.A = A.tocsr()
+        self._setup_diag = self.A.diagonal()
+        self._build(self.A)
+        self.setup_seconds += time.perf_counter() - t0
+        self.n_setups += 1
+        self._fresh = True
+
+    def stats(self) -> dict:
+        return {**super().stats(), "builds": self.n_builds, "refreshes": self.n_refreshes}
 
 
 def resolve_backend(name: str, n_unknowns: int) -> str:

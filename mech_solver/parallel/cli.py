@@ -1,0 +1,148 @@
+"""``mpiexec -n N python3 -m mech_solver.parallel CASE [--mesh PATH] [--out DIR]``.
+
+The standalone (one-way) explicit LDPM of a case on N MPI ranks: the same
+schedule and outputs as ``mldpm-mech CASE`` (one ``mech.h5``, written by rank
+0). Each rank runs one numba thread unless ``MLDPM_MECH_THREADS`` says
+otherwise. An error on any rank prints ``[mech rank r/N] error: ...`` and
+aborts the whole job (``MPI_Abort`` with the exit code of ``ipc.errors``);
+a rank killed from outside (kill -9) makes ``mpiexec`` end the others and exit
+non-zero with its own "BAD TERMINATION" report.
+
+:func:`mpiexec_command` is the command line an orchestrator runs to start it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from ..cli import _log  # noqa: E402  (sets the BLAS/OpenMP thread defaults of mldpm-mech)
+
+
+def mpiexec_command(n_ranks: int, case: str, mesh: str | None = None, out: str | None = None,
+                    method: str = "metis", mpiexec: str | None = None) -> list[str]:
+    """argv of ``mpiexec -n N python -m mech_solver.parallel CASE ...`` (this interpreter).
+
+    ``mpiexec`` defaults to the one next to this Python (the mpich wheel
+    installs it there), else the first on PATH.
+    """
+    if mpiexec is None:
+        here = Path(sys.executable).parent / "mpiexec"
+        mpiexec = str(here) if here.exists() else (shutil.which("mpiexec") or "mpiexec")
+    cmd = [mpiexec, "-n", str(int(n_ranks)), sys.executable, "-m", "mech_solver.parallel",
+           str(case), "--partition", method]
+    if mesh:
+        cmd += ["--mesh", str(mesh)]
+    if out:
+        cmd += ["--out", str(out)]
+    return cmd
+
+
+def load_mesh(comm, case, mesh_path: str | None):
+    """The mesh on every rank: ``--mesh``, or built once by rank 0 into the cache."""
+    from ipc.case import CaseError
+
+    if mesh_path:
+        from mesh_gen.io import MeshFileError, read_mesh
+
+        try:
+            return read_mesh(mesh_path), mesh_path
+        except MeshFileError as exc:
+            raise CaseError(f"--mesh {mesh_path}: {exc}") from None
+    from mesh_gen.cache import mesh_for_case
+
+    if comm.Get_rank() == 0:
+        mesh, path = mesh_for_case(case)
+    comm.Barrier()
+    if comm.Get_rank() != 0:
+        mesh, path = mesh_for_case(case)      # a cache hit now
+    return mesh, path
+
+
+def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "metis",
+        comm=None) -> dict:
+    """The body of the command on every rank; returns the solver's summary."""
+    import numba
+
+    from ipc.case import Case
+    from ipc.progress import Progress
+    from ipc.schedule import Schedule
+
+    from ..solver import validate_case
+    from .solver import DistributedMechSolver
+
+    if comm is None:
+        from mpi4py import MPI
+
+        comm = MPI.COMM_WORLD
+    rank, size = comm.Get_rank(), comm.Get_size()
+    numba.set_num_threads(int(os.environ.get("MLDPM_MECH_THREADS", "1" if size > 1 else
+                                             str(numba.get_num_threads()))))
+    case = Case.load(case_path)
+    validate_case(case)
+    schedule = Schedule.from_case(case)
+    t0 = time.monotonic()
+    mesh, mesh_path = load_mesh(comm, case, mesh_path)
+    out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"
+    solver = DistributedMechSolver(case, mesh, out_dir, schedule=schedule, method=method,
+                                   comm=comm, progress=Progress("mech", t_end=schedule.t_sim))
+    q = solver.quality()
+    if rank == 0:
+        _log(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
+             f"{mesh.facets.n} facets; {size} ranks ({method}: cut {q['edge_cut_facets']} "
+             f"facets = {100 * q['edge_cut_fraction']:.2f} %, work imbalance "
+             f"{q['work_imbalance']:.3f}, redundant tets {100 * q['redundant_tets']:.2f} %, "
+             f"halo {sum(q['halo_bytes_per_step'])} B/step) set up in "
+             f"{time.monotonic() - t0:.1f} s; dt = {solver.dt:.4g} s; results in "
+             f"{out_dir}/mech.h5")
+    solver.initialize()
+    if schedule.is_output(0):
+        solver.write_output()
+    for k in range(1, schedule.n_steps + 1):
+        solver.advance_to(schedule.time(k))
+        if schedule.is_output(k):
+            solver.write_output()
+    s = solver.finalize()
+    if rank == 0:
+        _log(f"[mech] done: {s['steps']} steps to t = {s['t']:.4g} s in {s['wall']:.1f} s "
+             f"({s['facet_updates_per_s']:.3g} facet updates/s on {size} ranks; halo "
+             f"{s['halo_bytes_per_step']} B/step, longest halo wait {s['halo_wait_max_s']:.2f} s"
+             f"; output {s['output_seconds']:.2f} s); energy: external "
+             f"{s['energy_external']:.4g} J, elastic {s['energy_elastic']:.4g} J, dissipated "
+             f"{s['energy_dissipated']:.4g} J, kinetic {s['energy_kinetic']:.4g} J")
+    return s
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m mech_solver.parallel",
+                                 description="The explicit LDPM of CASE on MPI ranks "
+                                             "(run under mpiexec -n N).")
+    ap.add_argument("case")
+    ap.add_argument("--mesh", default=None, help="mesh.h5 (default: build/cache from [mesh])")
+    ap.add_argument("--out", default=None, help="directory of mech.h5 (default: CASE-out)")
+    ap.add_argument("--partition", default="metis", choices=["metis", "rcb"])
+    args = ap.parse_args(argv)
+    from mpi4py import MPI
+
+    from ipc.errors import exit_code_for
+
+    comm = MPI.COMM_WORLD
+    try:
+        run(args.case, args.mesh, args.out, args.partition, comm)
+    except BaseException as exc:  # one rank's error must end every rank
+        code = exit_code_for(exc)
+        if code not in (3, 130):
+            import traceback
+
+            traceback.print_exc()
+        _log(f"[mech rank {comm.Get_rank()}/{comm.Get_size()}] error: {exc}")
+        comm.Abort(code or 1)
+    sys.exit(0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,406 @@
+"""The explicit LDPM on MPI ranks (issue 15.1) against the serial solver.
+
+Two small cases, each run by the serial :class:`MechSolver` in this process
+and by :class:`DistributedMechSolver` under ``mpiexec -n N`` for N = 1, 2, 3, 4
+(3 and 4 oversubscribe the 2 cores here; correctness only), each under a hard
+timeout:
+
+* ``fracture``: the 0.04 x 0.04 x 0.06 m prism of ``test_mech_law_prism``
+  pulled through its peak to a softened state (cracked facets, damage up to 1);
+* ``terzaghi``: a 0.04 x 0.04 x 0.12 m oedometer column (rollers, fixed base,
+  1 MPa on the top) under a prescribed decaying pore pressure (b = 0.5): the
+  mechanics of a consolidation, one-way.
+
+What is compared, and to what:
+
+* N = 1, 2, 3, 4 against each other: displacements and facet histories
+  (damage) bit-identical. Each owned particle's force is summed over its
+  facets in global facet order whatever the partition, and every kernel sees
+  the same inputs, so nothing may differ.
+* against the serial solver with ``scatter = "csr"`` (the same kernels): the
+  serial step driver records the facet fields of the last step of every
+  ``advance_to`` with the fused "chunks" kernel, whose strain arithmetic and
+  per-particle summation differ from the csr kernels by round-off; so the
+  distributed run equals it bit for bit through one ``advance_to`` (checked,
+  ``u`` after the first window) and to round-off after several (bound
+  1e-9 of the largest displacement, measured below that by orders).
+* against the default serial solver (``"chunks"``): round-off in every step;
+  the same bound. A fracturing run could amplify round-off at a bifurcation;
+  this one does not (measured difference printed by the test).
+* the energy balance closes the same: external, internal, kinetic within
+  1e-9 (relative) of the serial figures (the per-rank partial sums are added
+  in another order), and the balance residual the same to 1e-9 of the work.
+
+Run as a script (``python3 tests/test_mech_mpi.py --driver CASE OUT.npz``)
+it is the MPI side of these tests.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+FRACTURE = """
+[mesh]
+geometry = "prism"
+seed = 1
+size = [0.04, 0.04, 0.06]
+[mesh.aggregates]
+d_min = 0.006
+d_max = 0.012
+volume_fraction = 0.5
+[mech.material]
+rho_s = 2400.0
+E0 = 3.0e10
+alpha = 0.25
+sigma_t = 3.0e6
+l_t = 0.05
+r_st = 2.7
+[mech.time]
+mass_damping = 2.0e4
+[mech.output]
+xdmf = false
+[[mech.bc]]
+name = "bottom"
+set = "bottom"
+components = ["all"]
+[[mech.bc]]
+name = "top_guide"
+set = "top"
+components = ["ux", "uy", "r"]
+[[mech.bc]]
+name = "top"
+set = "top"
+components = ["uz"]
+kind = "displacement"
+value = 2.4e-5
+history = "ramp"
+rise_time = 6.0e-4
+[coupling]
+t_sim = 6.0e-4
+n_sync = 6
+"""
+
+TERZAGHI = """
+[mesh]
+geometry = "prism"
+seed = 2
+size = [0.04, 0.04, 0.12]
+[mesh.aggregates]
+d_min = 0.006
+d_max = 0.012
+volume_fraction = 0.5
+[mech.material]
+rho_s = 2400.0
+E0 = 2.15e10
+alpha = 0.3
+elastic_only = true
+b = 0.5
+[mech.time]
+mass_damping = 5.0e4
+[mech.output]
+xdmf = false
+[mech.pressure]
+value = 1.0e6
+history = "table"
+times = [0.0, 1.0e-4, 2.0e-4, 3.0e-4, 4.0e-4]
+values = [0.0, 1.0, 0.6, 0.3, 0.1]
+[[mech.bc]]
+name = "base"
+set = "bottom"
+components = ["all"]
+[[mech.bc]]
+name = "roller_x"
+set = "left"
+components = ["ux", "r"]
+[[mech.bc]]
+name = "roller_x2"
+set = "right"
+components = ["ux", "r"]
+[[mech.bc]]
+name = "roller_y"
+set = "front"
+components = ["uy", "r"]
+[[mech.bc]]
+name = "roller_y2"
+set = "back"
+components = ["uy", "r"]
+[[mech.load]]
+kind = "pressure"
+set = "top"
+value = 1.0e6
+history = "ramp"
+rise_time = 1.0e-4
+[coupling]
+t_sim = 4.0e-4
+n_sync = 4
+"""
+
+CASES = {"fracture": FRACTURE, "terzaghi": TERZAGHI}
+
+
+def _case(name: str, extra: str = ""):
+    from ipc.case import Case
+
+    return Case.from_text(CASES[name] + extra, f"{name}.toml")
+
+
+def _windows(case):
+    from ipc.schedule import Schedule
+
+    sch = Schedule.from_case(case)
+    return [sch.time(k) for k in range(1, sch.n_steps + 1)]
+
+
+def _record(solver, u_of, hist_of, react):
+    """Per window: reactions; at the end: u, history, energies."""
+    return {"u": u_of(), "history": hist_of(), "reactions": np.array(react),
+            "energy": np.array([solver.state.energies.external, solver.state.energies.internal,
+                                solver.state.energies.kinetic, solver.state.energies.damping,
+                                solver.state.energies.elastic])}
+
+
+def run_serial(name: str, scatter: str = "chunks", n_windows: int | None = None) -> dict:
+    from mech_solver.solver import MechSolver
+    from mesh_gen.build import build_mesh
+
+    case = _case(name, f'[mech]\nscatter = "{scatter}"\n')
+    mesh = build_mesh(case)
+    s = MechSolver(case, mesh, None)
+    s.initialize()
+    react, first_u = [], None
+    for t in _windows(case)[:n_windows]:
+        s.advance_to(t)
+        react.append(np.concatenate(list(s.reactions().values())))
+        if first_u is None:
+            first_u = s.state.u.copy()
+    s.update_elastic_energy()
+    out = _record(s, lambda: s.state.u.copy(), lambda: s.history.copy(), react)
+    out["first_u"] = first_u
+    return out
+
+
+def driver(name: str, out: str) -> None:
+    """The MPI side: the distributed run of case ``name``; rank 0 saves ``out`` (.npz)."""
+    from mpi4py import MPI
+
+    from mech_solver.parallel.solver import DistributedMechSolver
+    from mesh_gen.build import build_mesh
+
+    comm = MPI.COMM_WORLD
+    case = _case(name)
+    mesh = build_mesh(case)
+    s = DistributedMechSolver(case, mesh, None, comm=comm)
+    s.initialize()
+    react, first_u = [], None
+    for k, t in enumerate(_windows(case)):
+        s.advance_to(t)
+        react.append(np.concatenate(list(s.reactions().values())))
+        if k == 0:
+            first_u = s.gather_displacements()          # collective: every rank calls it
+    s.update_elastic_energy()
+    rec = _record(s, s.gather_displacements, s.gather_history, react)
+    q = s.quality()
+    if comm.Get_rank() == 0:
+        np.savez(out, first_u=first_u, halo=np.array(q["halo_bytes_per_step"]),
+                 cut=q["edge_cut_facets"], **rec)
+
+
+def mpirun(n: int, args: list[str], timeout: float, **kw) -> subprocess.CompletedProcess:
+    from mech_solver.parallel.cli import mpiexec_command
+
+    cmd = mpiexec_command(n, "x")[:3] + [sys.executable, *args]
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
+               PYTHONPATH=str(REPO))
+    return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--serial":
+    sys.path.insert(0, str(REPO))
+    np.savez(sys.argv[4], **run_serial(sys.argv[2], sys.argv[3]))
+    sys.exit(0)
+
+if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--driver":
+    sys.path.insert(0, str(REPO))
+    try:
+        driver(sys.argv[2], sys.argv[3])
+    except BaseException:
+        import traceback
+
+        from mpi4py import MPI
+
+        traceback.print_exc()
+        MPI.COMM_WORLD.Abort(1)                          # never leave a peer waiting
+    sys.exit(0)
+
+# ---------------------------------------------------------------------- tests
+import pytest  # noqa: E402
+
+pytest.importorskip("mpi4py", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
+pytest.importorskip("pymetis", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
+
+RANKS = (1, 2, 3, 4)
+#: hard limit of one mpiexec run [s] (measured 5-25 s each, 4 ranks on 2 busy cores)
+TIMEOUT = 240.0
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def results(request, tmp_path_factory):
+    name = request.param
+    d = tmp_path_factory.mktemp(name)
+    par = {}
+    for n in RANKS:
+        out = d / f"n{n}.npz"
+        r = mpirun(n, [__file__, "--driver", name, str(out)], TIMEOUT)
+        assert r.returncode == 0, f"mpiexec -n {n} failed:\n{r.stdout}\n{r.stderr[-3000:]}"
+        par[n] = dict(np.load(out))
+    ser = []
+    for scatter in ("csr", "chunks"):
+        # one numba thread, as each rank: the serial solver's Biot row and stable step are
+        # sums over 2 x threads chunks, so its own round-off depends on the thread count
+        out = d / f"serial_{scatter}.npz"
+        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
+                   PYTHONPATH=str(REPO))
+        r = subprocess.run([sys.executable, __file__, "--serial", name, scatter, str(out)],
+                           cwd=REPO, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+        assert r.returncode == 0, r.stderr[-3000:]
+        ser.append(dict(np.load(out)))
+    return name, par, ser[0], ser[1]
+
+
+def test_ranks_agree_bit_for_bit(results):
+    name, par, _, _ = results
+    ref = par[1]
+    for n in RANKS[1:]:
+        assert np.array_equal(par[n]["u"], ref["u"]), (name, n)
+        assert np.array_equal(par[n]["history"], ref["history"]), (name, n)
+        assert par[n]["halo"].sum() > 0
+        assert np.allclose(par[n]["energy"], ref["energy"], rtol=1e-12, atol=0.0), (name, n)
+
+
+def test_first_window_equals_serial_csr_bit_for_bit(results):
+    _, par, csr, _ = results
+    assert np.array_equal(par[2]["first_u"], csr["first_u"])
+
+
+def test_against_serial_solvers(results):
+    name, par, csr, chunks = results
+    from mech_solver.law import H_EN_MAX
+
+    for label, ser in (("csr", csr), ("chunks", chunks)):
+        for n in (1, 4):
+            p = par[n]
+            scale = np.abs(ser["u"]).max()
+            du = np.abs(p["u"] - ser["u"]).max() / scale
+            dh = np.abs(p["history"][:, H_EN_MAX] - ser["history"][:, H_EN_MAX]).max() / max(
+                np.abs(ser["history"][:, H_EN_MAX]).max(), 1e-300)
+            de = np.abs(p["energy"] - ser["energy"]).max() / np.abs(ser["energy"]).max()
+            print(f"{name} N={n} vs serial {label}: |du|/max|u| {du:.2e}, "
+                  f"e_N,max {dh:.2e}, energies {de:.2e}")
+            assert du < 1e-9 and dh < 1e-9 and de < 1e-9, (name, label, n, du, dh, de)
+            assert np.allclose(p["reactions"], ser["reactions"], rtol=1e-9,
+                               atol=1e-9 * np.abs(ser["reactions"]).max())
+
+
+def test_energy_balance_closes_the_same(results):
+    name, par, _, chunks = results
+    ext, internal, kin, damp, elastic = chunks["energy"]
+    res_serial = ext - internal - kin - damp
+    e = par[3]["energy"]
+    res_par = e[0] - e[1] - e[2] - e[3]
+    assert abs(res_par - res_serial) < 1e-9 * abs(ext), (res_par, res_serial)
+    assert abs(res_serial) < 1e-2 * abs(ext)            # the balance itself closes
+
+
+def test_cases_do_what_they_claim(results):
+    """fracture: cracked facets and a softened force; terzaghi: the base carries the load."""
+    name, par, _, _ = results
+    from mech_solver.law import H_EN_MAX
+
+    h, R = par[2]["history"], par[2]["reactions"]
+    if name == "fracture":
+        assert (h[:, H_EN_MAX] > 10 * 3.0e6 / 3.0e10).sum() > 20   # cracked facets
+        F = R[:, 2 * 6 + 2]                              # "top" reaction z per window
+        assert F.max() > 1.5 * abs(F[-1])                # past the peak: softened
+    else:
+        # 1 MPa on 0.04 x 0.04 m; the base's own dofs carry 95 % (measured 0.946), the
+        # bottom corner nodes shared with the roller sets the rest
+        assert 0.85 * 1600.0 < R[-1, 2] < 1600.0, R[-1, 2]
+
+
+def test_killed_rank_ends_the_run(tmp_path):
+    """kill -9 of one rank: mpiexec ends the others and exits non-zero within seconds."""
+    case = tmp_path / "long.toml"
+    case.write_text(TERZAGHI.replace("t_sim = 4.0e-4", "t_sim = 4.0e-1")
+                    .replace("n_sync = 4", "n_sync = 400"))
+    from mech_solver.parallel.cli import mpiexec_command
+
+    cmd = mpiexec_command(2, str(case), out=str(tmp_path / "out"))
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
+    p = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        ranks = _wait_for_ranks(p.pid, 2, 120.0)
+        time.sleep(8.0)                                   # into the time loop
+        assert p.poll() is None, p.communicate()
+        victim = ranks[-1]
+        t0 = time.monotonic()
+        os.kill(victim, signal.SIGKILL)
+        out, err = p.communicate(timeout=30.0)
+        took = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode != 0
+    assert took < 10.0, took
+    text = out + err            # hydra's report names the dead rank's pid and its signal
+    assert "BAD TERMINATION" in text and f"PID {victim}" in text and "signal 9" in text, text
+    for pid in ranks:                                     # no orphans
+        assert not _alive(pid), pid
+    print(f"killed rank {victim}: mpiexec exit {p.returncode} after {took:.2f} s")
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    except OSError:
+        return []
+    return [int(x) for x in out.split()]
+
+
+def _wait_for_ranks(pid: int, n: int, timeout: float) -> list[int]:
+    """The python rank processes under mpiexec (hydra: mpiexec -> hydra_pmi_proxy -> ranks)."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        ranks = [c for p in _children(pid) for c in _children(p)] + \
+            [c for c in _children(pid) if "python" in _cmd(c)]
+        ranks = [r for r in ranks if "python" in _cmd(r)]
+        if len(ranks) >= n:
+            return sorted(ranks)
+        time.sleep(0.2)
+    raise AssertionError(f"{n} ranks did not start within {timeout} s")
+
+
+def _cmd(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return ""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    s = Path(f"/proc/{pid}/stat")
+    return s.exists() and s.read_text().split()[2] != "Z"

@@ -31,6 +31,7 @@ and ``Q_e = r_bar (kappa_0 A + A kappa_c) / (mu_f l) (p_1 - p_2)`` (Eqs. 14,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -179,11 +180,129 @@ def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0
 
 
 # ----------------------------------------------------------------- residual
+class LatticeArrays(NamedTuple):
+    """The flow lattice and the Jacobian pattern as :func:`_assemble` reads them.
+
+    Attributes
+    ----------
+    nodes : (n_elements, 2) int64
+        Flow nodes 1, 2 of each element; node ids below ``n_tets`` are tet points.
+    active : (n_elements,) bool
+        The element carries flux (:attr:`Pattern.active`).
+    pos : (n_elements, 4) int64
+        Positions of its (11, 12, 21, 22) Jacobian entries in ``data``; -1 if dropped.
+    area : (n_elements,) float64
+        Area of the Darcy conductance [m^2] (Eq. 17).
+    length : (n_elements,) float64
+        Distance between the element's nodes [m].
+    g : (n_elements, 2) float64
+        Volume fractions g_1, g_2 of the element's two sides [-].
+    volume : (n_elements, 2) float64
+        Volumes V_1, V_2 of the two tet-side pyramids [m^3].
+    n_tets : int
+        Number of tet points (nodes with a volumetric strain).
+    """
+
+    nodes: np.ndarray
+    active: np.ndarray
+    pos: np.ndarray
+    area: np.ndarray
+    length: np.ndarray
+    g: np.ndarray
+    volume: np.ndarray
+    n_tets: int
+
+
+class StepArrays(NamedTuple):
+    """The start-of-step state and the mechanical inputs of one backward-Euler step.
+
+    Attributes
+    ----------
+    vc_old, vc_new : (n_elements, 2) float64
+        Crack volumes V_ci at the start and end of the step [m^3] (Eq. 13).
+    crack_cond : (n_elements,) float64
+        Crack conductances A kappa_c at the end of the step [m^4] (Eq. 15).
+    p_old : (n_nodes,) float64
+        Pressures at the start of the step [Pa].
+    ev_old, ev_new : (n_tets,) float64
+        Volumetric strains at the start and end of the step [-].
+    """
+
+    vc_old: np.ndarray
+    vc_new: np.ndarray
+    crack_cond: np.ndarray
+    p_old: np.ndarray
+    ev_old: np.ndarray
+    ev_new: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """What :func:`_assemble` overwrites (see :func:`assemble` for the meaning).
+
+    Attributes
+    ----------
+    residual : (n_nodes,) float64 [m^3/s]
+    data : (nnz,) float64
+        Jacobian values in the pattern's order [m^3/(Pa s)].
+    flux : (n_elements,) float64
+        Volume rate node 1 -> node 2 [m^3/s].
+    storage : (n_nodes,) float64
+        Fluid stored over the step [m^3].
+    magnitude : (n_nodes,) float64
+        Sum of the absolute values of the terms of each residual entry [m^3/s].
+    """
+
+    residual: np.ndarray
+    data: np.ndarray
+    flux: np.ndarray
+    storage: np.ndarray
+    magnitude: np.ndarray
+
+
 @njit(**NJIT)
-def _assemble(nodes, active, pos, area, length, g, volume, n_tets,
-              vc_old, vc_new, crack_cond, p, p_old, ev_old, ev_new,
-              inv_dt, b, inv_M_b, inv_K_f, kappa_0, inv_mu_f, p_0, variant, symmetric,
-              residual, data, flux, storage, magnitude):
+def _assemble(lat, step, params, inv_dt, symmetric, p, out):
+    """Residual, Jacobian values, fluxes and storage of every element (Eqs. 19-27).
+
+    Parameters
+    ----------
+    lat : LatticeArrays
+    step : StepArrays
+    params : KernelParams
+    inv_dt : float
+        1 / dt [1/s].
+    symmetric : bool
+        Drop the density derivatives from the Jacobian (Picard in density).
+    p : (n_nodes,) float64
+        Pressures [Pa].
+    out : Outputs
+        Overwritten.
+    """
+    nodes = lat.nodes
+    active = lat.active
+    pos = lat.pos
+    area = lat.area
+    length = lat.length
+    g = lat.g
+    volume = lat.volume
+    n_tets = lat.n_tets
+    vc_old = step.vc_old
+    vc_new = step.vc_new
+    crack_cond = step.crack_cond
+    p_old = step.p_old
+    ev_old = step.ev_old
+    ev_new = step.ev_new
+    b = params.b
+    inv_M_b = params.inv_M_b
+    inv_K_f = params.inv_K_f
+    kappa_0 = params.kappa_0
+    inv_mu_f = params.inv_mu_f
+    p_0 = params.p_0
+    variant = params.variant
+    residual = out.residual
+    data = out.data
+    flux = out.flux
+    storage = out.storage
+    magnitude = out.magnitude
     residual[:] = 0.0
     data[:] = 0.0
     storage[:] = 0.0
@@ -307,9 +426,26 @@ class StepInputs:
     lagged_pressure_change: np.ndarray | None = None
 
 
-@dataclass(frozen=True)
-class KernelParams:
-    """Material scalars in the form the kernel takes."""
+class KernelParams(NamedTuple):
+    """Material scalars in the form the kernel takes (passed to numba as they are).
+
+    Attributes
+    ----------
+    b : float
+        Biot coefficient [-].
+    inv_M_b : float
+        1 / Biot modulus [1/Pa] (0 for an incompressible solid phase).
+    inv_K_f : float
+        1 / fluid bulk modulus [1/Pa] (0 for an incompressible fluid).
+    kappa_0 : float
+        Intrinsic permeability [m^2].
+    inv_mu_f : float
+        1 / fluid viscosity [1/(Pa s)].
+    p_0 : float
+        Reference pressure of the fluid density [Pa].
+    variant : int
+        :data:`VARIANT_FULL` or :data:`VARIANT_AVERAGED`.
+    """
 
     b: float
     inv_M_b: float
@@ -342,10 +478,11 @@ def assemble(geom: FlowGeometry, pattern: Pattern, params: KernelParams, step: S
         raise ValueError("pressure or strain arrays of the wrong length")
     if area is None:
         area = geom.area
-    _assemble(geom.nodes, pattern.active, pattern.pos, area, geom.length, geom.g,
-              geom.volume, geom.n_tets, step.vc_old, step.vc_new, step.crack_cond, p,
-              step.p_old, step.ev_old, step.ev_new, 1.0 / step.dt, params.b, params.inv_M_b,
-              params.inv_K_f, params.kappa_0, params.inv_mu_f, params.p_0, params.variant,
-              bool(symmetric), out["residual"], out["data"], out["flux"], out["storage"],
-              out["magnitude"])
+    _assemble(LatticeArrays(geom.nodes, pattern.active, pattern.pos, area, geom.length, geom.g,
+                            geom.volume, int(geom.n_tets)),
+              StepArrays(step.vc_old, step.vc_new, step.crack_cond, step.p_old, step.ev_old,
+                         step.ev_new),
+              params, 1.0 / step.dt, bool(symmetric),
+              p, Outputs(out["residual"], out["data"], out["flux"], out["storage"],
+                         out["magnitude"]))
     return out

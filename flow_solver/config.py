@@ -1,27 +1,23 @@
-"""numba settings of the flow solver, in one place.
+"""numba flags of the flow solver: the names its modules import.
 
-Every kernel in ``flow_solver`` is compiled with these flags:
-
-* ``cache`` -- always on: compiled kernels are kept next to the sources so a
-  second run (and each coupled process) starts without recompiling.
-* ``fastmath`` -- off: the cubic law branches on exact zero openings and the
-  mass balance is checked to round-off, so IEEE semantics are kept. Set
-  ``MLDPM_FLOW_FASTMATH=1`` to try it.
-* no ``parallel``: the element loop scatters into shared node rows, which is
-  race-free only serially; it is memory bound and takes a few ms per 100k
-  elements, far less than the linear solve.
-
-The flags are read once, at import.
+The flags are chosen in :mod:`ipc.jit`, the one place for every kernel of the
+project (serial, cached, IEEE arithmetic unless ``MLDPM_FLOW_FASTMATH=1``; why,
+there). Importing this module also drops the cached kernels of
+``flow_solver`` when any of its sources changed: the assembly inlines the
+terms of ``flow_solver/terms/`` (:func:`ipc.jit.refresh_stale_caches`).
 """
 
 from __future__ import annotations
 
-import os
+from pathlib import Path
+
+from ipc.jit import CACHE, FLOW_FASTMATH, FLOW_NJIT, refresh_stale_caches
 
 #: allow non-IEEE floating-point reordering
-FASTMATH: bool = os.environ.get("MLDPM_FLOW_FASTMATH", "0") in ("1", "true", "yes")
-#: keep compiled kernels on disk
-CACHE: bool = True
-
+FASTMATH: bool = FLOW_FASTMATH
 #: flags for the element kernels
-NJIT = dict(fastmath=FASTMATH, cache=CACHE)
+NJIT = FLOW_NJIT
+
+__all__ = ["CACHE", "FASTMATH", "NJIT"]
+
+refresh_stale_caches(Path(__file__).resolve().parent)

@@ -2,7 +2,7 @@
 
 One fused kernel visits every tet, computes its volumetric strain e_V from its
 four nodes, then its twelve facets: the displacement jump at the facet centroid,
-the strains e_N, e_M, e_L, the law (:func:`mech_solver.law.facet_update`, which
+the strains e_N, e_M, e_L, the law (:func:`mech_solver.law.kernel.facet_law`, which
 updates the facet's history row in place), and the facet force ``A t`` with its
 moments about both particles.
 
@@ -31,12 +31,14 @@ length; l = n x m is recomputed (mesh contract).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit, prange
 
 from .config import NJIT_PARALLEL, NJIT_SERIAL
 from .kinematics import _jump
-from .law import facet_update
+from .law.kernel import facet_law
 
 #: columns of the packed per-facet geometry row
 GEOM_COLUMNS = ("nx", "ny", "nz", "mx", "my", "mz", "cx", "cy", "cz", "projected_area",
@@ -142,7 +144,6 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
     for c in prange(n_chunks):
         a = acc[c]
         a[:, :] = 0.0
-        out = np.empty(6)
         loc = np.empty((4, 12))      # w (3), theta (3), force sum (3), sum of c x F (3)
         t0 = (n_tets * c) // n_chunks
         t1 = (n_tets * (c + 1)) // n_chunks
@@ -186,10 +187,7 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
                 jz = loc[lj, 2] - loc[li, 2] + dtx * cy - dty * cx
                 (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz,
                  ell) = _frame_strains(geom, k, jx, jy, jz)
-                facet_update(eN, eM, eL, ev, ell, params, history[k], out)
-                tN = out[0]
-                tM = out[1]
-                tL = out[2]
+                tN, tM, tL, dN, dM, dL = facet_law(eN, eM, eL, ev, ell, params, history, k)
                 A = geom[k, 9]
                 fx = A * (tN * nx + tM * mx + tL * lx)
                 fy = A * (tN * ny + tM * my + tL * ly)
@@ -216,9 +214,9 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
                     rec_traction[k, 0] = tN
                     rec_traction[k, 1] = tM
                     rec_traction[k, 2] = tL
-                    rec_opening[k, 0] = out[3]
-                    rec_opening[k, 1] = out[4]
-                    rec_opening[k, 2] = out[5]
+                    rec_opening[k, 0] = dN
+                    rec_opening[k, 1] = dM
+                    rec_opening[k, 2] = dL
             for q in range(4):
                 p = tet_nodes[t, q]
                 x = coords[p, 0]
@@ -263,7 +261,6 @@ def _facet_forces_store(dof, coords, facet_particles, geom, tet_nodes, tet_grad,
     """The same fused loop, writing each facet's force ``A t`` to ``force`` (n_facets, 3)."""
     n_tets = tet_nodes.shape[0]
     for t in prange(n_tets):
-        out = np.empty(6)
         ev = _tet_ev(dof, tet_nodes, tet_grad, t)
         for q in range(12):
             k = 12 * t + q
@@ -271,11 +268,11 @@ def _facet_forces_store(dof, coords, facet_particles, geom, tet_nodes, tet_grad,
             j = facet_particles[k, 1]
             (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz,
              ell) = _strains(dof, coords, i, j, geom, k)
-            facet_update(eN, eM, eL, ev, ell, params, history[k], out)
+            tN, tM, tL, _, _, _ = facet_law(eN, eM, eL, ev, ell, params, history, k)
             A = geom[k, 9]
-            force[k, 0] = A * (out[0] * nx + out[1] * mx + out[2] * lx)
-            force[k, 1] = A * (out[0] * ny + out[1] * my + out[2] * ly)
-            force[k, 2] = A * (out[0] * nz + out[1] * mz + out[2] * lz)
+            force[k, 0] = A * (tN * nx + tM * mx + tL * lx)
+            force[k, 1] = A * (tN * ny + tM * my + tL * ly)
+            force[k, 2] = A * (tN * nz + tM * mz + tL * lz)
 
 
 @njit(**NJIT_PARALLEL)
@@ -380,6 +377,85 @@ def _pressure_forces_chunks(coords, facet_particles, geom, pressure, biot, acc):
                       geom[k, 8], coords, s * geom[k, 0], s * geom[k, 1], s * geom[k, 2])
 
 
+class FacetArrays(NamedTuple):
+    """The mesh side of the facet loop, as the step driver passes it to numba.
+
+    Attributes
+    ----------
+    coords : (n_particles, 3) float64
+        Particle (node) positions [m].
+    facet_local : (n_facets,) int8
+        ``4 li + lj``: positions of facet k's particles I, J in its tet's node list.
+    facet_particles : (n_facets, 2) int64
+        Particles I, J of each facet.
+    geom : (n_facets, 11) float64
+        Packed facet rows (:data:`GEOM_COLUMNS`): normal n, direction m [-],
+        centroid [m], projected area [m^2], edge length [m].
+    tet_nodes : (n_tets, 4) int64
+        Nodes of each tet; facets ``12 t .. 12 t + 11`` belong to tet t.
+    tet_grad : (n_tets, 12) float64
+        Shape-function gradients of each tet's 4 nodes [1/m] (e_V = sum grad . u).
+    params : (N_PARAMS,) float64
+        ``MaterialParams.to_array()`` (units per entry: :mod:`mech_solver.law.params`).
+    history : (n_facets, N_HISTORY) float64
+        The law's history (:mod:`mech_solver.law.kernel`), updated in place.
+    """
+
+    coords: np.ndarray
+    facet_local: np.ndarray
+    facet_particles: np.ndarray
+    geom: np.ndarray
+    tet_nodes: np.ndarray
+    tet_grad: np.ndarray
+    params: np.ndarray
+    history: np.ndarray
+
+
+class FacetScratch(NamedTuple):
+    """Work arrays of the two scatter schemes (module docstring).
+
+    Attributes
+    ----------
+    acc : (n_chunks, n_particles, 6) float64
+        Per-chunk force slabs of the "chunks" scheme [N, N m].
+    force : (n_facets, 3) float64 ("csr"; else (0, 3))
+        Per-facet force ``A t`` [N].
+    ptr : (n_particles + 1,) int64 ("csr"; else (1,))
+        CSR row pointer particle -> facet entries (:func:`particle_facet_csr`).
+    entries : (2 n_facets,) int64 ("csr"; else (0,))
+        ``2 k + side`` per particle's facet.
+    acc1 : (1, n_particles, 6) float64 ("csr"; else (1, 0, 6))
+        The gathered forces and moments as a single slab [N, N m].
+    """
+
+    acc: np.ndarray
+    force: np.ndarray
+    ptr: np.ndarray
+    entries: np.ndarray
+    acc1: np.ndarray
+
+
+class FacetRecord(NamedTuple):
+    """Facet fields written by a recording step (``record=True``).
+
+    Attributes
+    ----------
+    strain : (n_facets, 3) float64
+        e_N, e_M, e_L [-] (Eq. 1).
+    traction : (n_facets, 3) float64
+        Solid tractions t_N, t_M, t_L [Pa] (Eqs. 2-7).
+    opening : (n_facets, 3) float64
+        Crack openings delta_N, delta_M, delta_L [m] (Eq. 5).
+    volumetric_strain : (n_tets,) float64
+        Relative volume change of each tet [-].
+    """
+
+    strain: np.ndarray
+    traction: np.ndarray
+    opening: np.ndarray
+    volumetric_strain: np.ndarray
+
+
 SCATTER_SCHEMES = ("chunks", "csr")
 
 
@@ -441,6 +517,13 @@ class FacetSystem:
         self.volumetric_strain = np.zeros(self.n_tets)
 
     # ------------------------------------------------------------------
+    def kernel_arrays(self) -> tuple[FacetArrays, FacetScratch, FacetRecord]:
+        """This loop's arrays grouped as the step driver takes them (no copies)."""
+        return (FacetArrays(self.coords, self.facet_local, self.facet_particles, self.geom,
+                            self.tet_nodes, self.tet_grad, self.params, self.history),
+                FacetScratch(self._acc, self._force, self._ptr, self._entries, self._acc1),
+                FacetRecord(self.strain, self.traction, self.opening, self.volumetric_strain))
+
     def slabs(self, dof: np.ndarray, record: bool = False) -> np.ndarray:
         """Run the fused facet loop; return force slabs whose sum over axis 0 is the force.
 

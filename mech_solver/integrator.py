@@ -35,12 +35,93 @@ at one per step.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from .config import NJIT_PARALLEL, NJIT_SERIAL
-from .facet_forces import _facet_forces_chunks, _facet_forces_store, _gather_csr
+from .facet_forces import (
+    FacetArrays,
+    FacetRecord,
+    FacetScratch,
+    _facet_forces_chunks,
+    _facet_forces_store,
+    _gather_csr,
+)
+
+
+class Dynamics(NamedTuple):
+    """The particle arrays a block of steps advances, as passed to numba.
+
+    Attributes
+    ----------
+    u : (n_particles, 6) float64
+        Displacements [m] and rotations [rad].
+    v : (n_particles, 6) float64
+        Velocities [m/s, rad/s].
+    du : (n_particles, 6) float64
+        Increment of the last step [m, rad].
+    f : (n_particles, 6) float64
+        Total force and moment [N, N m].
+    f_int : (n_particles, 6) float64
+        Facet (internal) forces [N, N m].
+    f_ext : (n_particles, 6) float64
+        Loads incl. Biot [N, N m].
+    reaction : (n_particles, 6) float64
+        Support reactions at the prescribed dofs, zero elsewhere [N, N m].
+    mass : (n_particles, 6) float64
+        Lumped diagonal mass [kg, kg m^2].
+    inv_mass : (n_particles, 6) float64
+        Its reciprocal [1/kg, 1/(kg m^2)].
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    du: np.ndarray
+    f: np.ndarray
+    f_int: np.ndarray
+    f_ext: np.ndarray
+    reaction: np.ndarray
+    mass: np.ndarray
+    inv_mass: np.ndarray
+
+
+class Supports(NamedTuple):
+    """Prescribed dofs and their values over a block of ``n`` steps.
+
+    Attributes
+    ----------
+    dof : (n_prescribed,) int64
+        Flat index ``6 p + d`` of each prescribed component.
+    bc_of : (n_prescribed,) int64
+        Which boundary condition prescribes it.
+    g_u : (n, n_bc) float64
+        Prescribed displacement [m or rad] of each bc at each step's end.
+    g_v : (n, n_bc) float64
+        Prescribed velocity [m/s or rad/s] of each bc at each step's end.
+    """
+
+    dof: np.ndarray
+    bc_of: np.ndarray
+    g_u: np.ndarray
+    g_v: np.ndarray
+
+
+class Loads(NamedTuple):
+    """External loads over a block of ``n`` steps: f_ext = sum_k weights[k] basis[k].
+
+    Attributes
+    ----------
+    weights : (n, n_loads) float64
+        Multiplier h_k(t) of each load basis at each step's end [-].
+    basis : (n_loads, n_particles, 6) float64
+        Force and moment of each load at unit multiplier [N, N m] (the last
+        row: the Biot forces of the unit pressure field).
+    """
+
+    weights: np.ndarray
+    basis: np.ndarray
 
 
 @njit(**NJIT_SERIAL)
@@ -98,7 +179,7 @@ def _finish_step(slabs, weights, basis, f_int, f_ext, f, v, du, mass, inv_mass, 
     return wi, we, wd, ke
 
 
-@njit(cache=True)
+@njit(**NJIT_SERIAL)
 def _impose_displacement(u, v, du, dof, bc_of, g_u, dt):
     """Prescribed components: u = g_u[bc], du = u - u_old, v_half = du / dt."""
     uf = u.reshape(-1)
@@ -113,7 +194,7 @@ def _impose_displacement(u, v, du, dof, bc_of, g_u, dt):
         vf[i] = (new - old) / dt
 
 
-@njit(cache=True)
+@njit(**NJIT_SERIAL)
 def _impose_velocity_energy(v, f, mass, du, dof, bc_of, g_v, dt, reaction):
     """Prescribed components take v = g_v[bc]; returns (reaction work, kinetic correction) [J].
 
@@ -142,38 +223,82 @@ def _impose_velocity_energy(v, f, mass, du, dof, bc_of, g_v, dt, reaction):
 
 
 @njit(**NJIT_SERIAL)
-def _run_block(n, dt, c, u, v, du, f, f_int, f_ext, reaction, mass, inv_mass, bc_dof, bc_of,
-               g_u, g_v, weights, basis, csr, coords, facet_local, facet_particles, geom,
-               tet_nodes, tet_grad, params, history, acc, force, ptr, entries, acc1, record_last,
-               rec_strain, rec_traction, rec_opening, rec_ev, energy):
+def _run_block(n, dt, c, dyn, sup, loads, facets, scratch, csr, record_last, rec, energy):
     """``n`` explicit steps in compiled code: no Python between the passes of a step.
 
-    g_u, g_v : (n, n_bc) prescribed displacement / velocity of each bc at each step's end
-    weights : (n, n_loads) load multipliers h_k(t) at each step's end
-    csr : scatter scheme (False: per-chunk slabs; True: per-facet forces + CSR gather)
-    record_last : record the facet fields (strain, traction, opening, e_V) at the last step
-    energy : (4,) internal, external, damping work added; kinetic energy set [J]
+    Parameters
+    ----------
+    n : int
+        Steps to take.
+    dt : float
+        Step [s].
+    c : float
+        Mass-proportional damping [1/s].
+    dyn : Dynamics
+        Particle state and mass, advanced in place.
+    sup : Supports
+        Prescribed dofs; ``g_u[k]``, ``g_v[k]`` are step k's values.
+    loads : Loads
+        ``weights[k]`` are step k's load multipliers.
+    facets : FacetArrays
+        The facet loop's mesh arrays, parameters and history (history updated in place).
+    scratch : FacetScratch
+        Work arrays of the scatter scheme.
+    csr : bool
+        Scatter scheme (False: per-chunk slabs; True: per-facet forces + CSR gather).
+    record_last : bool
+        Record the facet fields at the last step into ``rec``.
+    rec : FacetRecord
+        Strain, traction, opening (n_facets, 3) and e_V (n_tets,) of the recorded step.
+    energy : (4,) float64
+        Internal, external, damping work added; kinetic energy set [J].
     """
+    u = dyn.u
+    v = dyn.v
+    du = dyn.du
+    f = dyn.f
+    mass = dyn.mass
+    inv_mass = dyn.inv_mass
+    fa = facets
+    sc = scratch
     for k in range(n):
         _kick_drift(u, v, du, f, inv_mass, c, dt)
-        _impose_displacement(u, v, du, bc_dof, bc_of, g_u[k], dt)
-        rec = record_last and k == n - 1
-        if csr and not rec:
-            _facet_forces_store(u, coords, facet_particles, geom, tet_nodes, tet_grad, params,
-                                history, force)
-            _gather_csr(force, geom, coords, ptr, entries, acc1[0])
-            slabs = acc1
+        _impose_displacement(u, v, du, sup.dof, sup.bc_of, sup.g_u[k], dt)
+        record = record_last and k == n - 1
+        if csr and not record:
+            _facet_forces_store(u, fa.coords, fa.facet_particles, fa.geom, fa.tet_nodes,
+                                fa.tet_grad, fa.params, fa.history, sc.force)
+            _gather_csr(sc.force, fa.geom, fa.coords, sc.ptr, sc.entries, sc.acc1[0])
+            slabs = sc.acc1
         else:
-            _facet_forces_chunks(u, coords, facet_local, geom, tet_nodes, tet_grad, params,
-                                 history, acc, rec, rec_strain, rec_traction, rec_opening, rec_ev)
-            slabs = acc
-        wi, we, wd, ke = _finish_step(slabs, weights[k], basis, f_int, f_ext, f, v, du, mass,
-                                      inv_mass, c, dt)
-        wr, dke = _impose_velocity_energy(v, f, mass, du, bc_dof, bc_of, g_v[k], dt, reaction)
+            _facet_forces_chunks(u, fa.coords, fa.facet_local, fa.geom, fa.tet_nodes, fa.tet_grad,
+                                 fa.params, fa.history, sc.acc, record, rec.strain, rec.traction,
+                                 rec.opening, rec.volumetric_strain)
+            slabs = sc.acc
+        wi, we, wd, ke = _finish_step(slabs, loads.weights[k], loads.basis, dyn.f_int, dyn.f_ext,
+                                      f, v, du, mass, inv_mass, c, dt)
+        wr, dke = _impose_velocity_energy(v, f, mass, du, sup.dof, sup.bc_of, sup.g_v[k], dt,
+                                          dyn.reaction)
         energy[0] += wi
         energy[1] += we + wr
         energy[2] += wd
         energy[3] = ke + dke
+
+
+def run_block(n: int, dt: float, c: float, dyn: Dynamics, sup: Supports, loads: Loads,
+              facets: FacetArrays, scratch: FacetScratch, csr: bool, record_last: bool,
+              rec: FacetRecord, energy: np.ndarray) -> None:
+    """Checked entry to :func:`_run_block` (same arguments): shapes of the step tables."""
+    n_p = dyn.u.shape[0]
+    if sup.g_u.shape[0] < n or sup.g_v.shape != sup.g_u.shape or loads.weights.shape[0] < n:
+        raise ValueError(f"bc and load tables must have >= {n} rows, got {sup.g_u.shape}, "
+                         f"{sup.g_v.shape}, {loads.weights.shape}")
+    if loads.basis.shape[1:] != (n_p, 6) or loads.weights.shape[1] != loads.basis.shape[0]:
+        raise ValueError(f"load basis {loads.basis.shape} does not match weights "
+                         f"{loads.weights.shape} and {n_p} particles")
+    if energy.shape != (4,):
+        raise ValueError(f"energy must have shape (4,), got {energy.shape}")
+    _run_block(n, dt, c, dyn, sup, loads, facets, scratch, csr, record_last, rec, energy)
 
 
 @njit(**NJIT_PARALLEL)

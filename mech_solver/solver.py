@@ -362,12 +362,12 @@ class MechSolver:
         en = self._energy
         e = st.energies
         en[:] = (0.0, 0.0, 0.0, e.kinetic)
-        it._run_block(n, dt, self.c, st.u, st.v, st.du, st.f, st.f_int, st.f_ext, st.reaction,
-                      self.mass, self.inv_mass, self.bc_dof, self.bc_of, g_u, g_v, w,
-                      self._basis, fs.scatter == "csr", fs.coords, fs.facet_local,
-                      fs.facet_particles, fs.geom, fs.tet_nodes, fs.tet_grad, fs.params,
-                      fs.history, fs._acc, fs._force, fs._ptr, fs._entries, fs._acc1, record,
-                      fs.strain, fs.traction, fs.opening, fs.volumetric_strain, en)
+        facets, scratch, rec = fs.kernel_arrays()
+        it.run_block(n, dt, self.c,
+                     it.Dynamics(st.u, st.v, st.du, st.f, st.f_int, st.f_ext, st.reaction,
+                                 self.mass, self.inv_mass),
+                     it.Supports(self.bc_dof, self.bc_of, g_u, g_v), it.Loads(w, self._basis),
+                     facets, scratch, fs.scatter == "csr", record, rec, en)
         e.internal += en[0]
         e.external += en[1]
         e.damping += en[2]

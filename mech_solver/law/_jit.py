@@ -1,4 +1,4 @@
-"""The one place for the numba flags of the facet law.
+"""The decorators of the facet law, built from the flags of :mod:`ipc.jit`.
 
 ``error_model="numpy"`` makes a division by zero return inf/nan instead of
 raising, which removes a hidden branch per division from the hot loop; every
@@ -11,5 +11,9 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..config import LAW_NJIT, LAW_NJIT_INLINE
+
 #: decorator for every numba function of the law (cached, no Python error checks)
-law_jit = njit(cache=True, error_model="numpy", nogil=True)
+law_jit = njit(**LAW_NJIT)
+#: the same, inlined into its caller (numba IR inlining): the per-facet entry of the loops
+law_jit_inline = njit(**LAW_NJIT_INLINE)

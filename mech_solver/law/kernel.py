@@ -43,7 +43,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ._jit import law_jit
+from ..config import LAW_NJIT_PARALLEL
+from ._jit import law_jit, law_jit_inline
 from .compaction import compression_normal
 from .elastic import crack_openings
 from .friction import friction_shear
@@ -88,9 +89,14 @@ OUT_DL = 5
 N_OUT = 6
 
 
-@law_jit
-def facet_update(eN, eM, eL, eV, ell, p, h, out):
-    """Advance one facet to the new total strains; tractions and openings to ``out``.
+@law_jit_inline
+def facet_law(eN, eM, eL, eV, ell, p, hist, k):
+    """Advance facet ``k`` to the new total strains; return its tractions and openings.
+
+    The form the facet loops call: it reads and writes row ``k`` of the whole
+    history array in place (no per-facet array view, so no reference count
+    touched per facet) and returns its results as scalars; it is inlined into
+    the caller (``inline="always"``), the regimes off the fast path stay calls.
 
     Parameters
     ----------
@@ -104,28 +110,32 @@ def facet_update(eN, eM, eL, eV, ell, p, h, out):
         Edge length of the facet's lattice element [m] (H_t regularisation).
     p : float64[N_PARAMS]
         ``MaterialParams.to_array()``.
-    h : float64[N_HISTORY]
-        This facet's history, updated in place.
-    out : float64[>= 6]
-        Written with t_N, t_M, t_L [Pa] (solid phase; the caller subtracts
-        b p for Eq. 8) and delta_N, delta_M, delta_L [m] (Eq. 5).
+    hist : float64[n_facets, N_HISTORY]
+        The history of every facet; row ``k`` is updated in place.
+    k : int
+        The facet.
+
+    Returns
+    -------
+    t_N, t_M, t_L [Pa] (solid phase; the caller subtracts b p for Eq. 8) and
+    delta_N, delta_M, delta_L [m] (Eq. 5).
     """
     E0 = p[P_E0]
     ET = p[P_ET]
     alpha = p[P_ALPHA]
-    eN_o = h[H_EN]
-    eM_o = h[H_EM]
-    eL_o = h[H_EL]
-    tN_o = h[H_TN]
-    tM_o = h[H_TM]
-    tL_o = h[H_TL]
+    eN_o = hist[k, H_EN]
+    eM_o = hist[k, H_EM]
+    eL_o = hist[k, H_EL]
+    tN_o = hist[k, H_TN]
+    tM_o = hist[k, H_TM]
+    tL_o = hist[k, H_TL]
     eT2 = eM * eM + eL * eL
-    eN_max = max(h[H_EN_MAX], eN)
-    eT2_max = max(h[H_ET2_MAX], eT2)
-    eN_min = min(h[H_EN_MIN], eN)
-    h[H_EN_MAX] = eN_max
-    h[H_ET2_MAX] = eT2_max
-    h[H_EN_MIN] = eN_min
+    eN_max = max(hist[k, H_EN_MAX], eN)
+    eT2_max = max(hist[k, H_ET2_MAX], eT2)
+    eN_min = min(hist[k, H_EN_MIN], eN)
+    hist[k, H_EN_MAX] = eN_max
+    hist[k, H_ET2_MAX] = eT2_max
+    hist[k, H_EN_MIN] = eN_min
     eps_max2 = eN_max * eN_max + alpha * eT2_max
     if p[P_ELASTIC_ONLY] != 0.0 or (
         eps_max2 <= p[P_EPS_LB2] and eN_min >= -p[P_EPS_C0] and ell < p[P_CHI_LT]
@@ -145,28 +155,52 @@ def facet_update(eN, eM, eL, eV, ell, p, h, out):
         # C2011's e_V is one third of the tet's volume change (see compaction)
         tN = compression_normal(eN, eN_o, tN_o, eV * _ONE_THIRD, p)
         tM, tL = friction_shear(eM, eL, eM_o, eL_o, tM_o, tL_o, tN, eps_max2, p)
-    h[H_WORK] += 0.5 * ((tN + tN_o) * (eN - eN_o) + (tM + tM_o) * (eM - eM_o)
-                        + (tL + tL_o) * (eL - eL_o))
-    h[H_EN] = eN
-    h[H_EM] = eM
-    h[H_EL] = eL
-    h[H_TN] = tN
-    h[H_TM] = tM
-    h[H_TL] = tL
+    hist[k, H_WORK] += 0.5 * ((tN + tN_o) * (eN - eN_o) + (tM + tM_o) * (eM - eM_o)
+                              + (tL + tL_o) * (eL - eL_o))
+    hist[k, H_EN] = eN
+    hist[k, H_EM] = eM
+    hist[k, H_EL] = eL
+    hist[k, H_TN] = tN
+    hist[k, H_TM] = tM
+    hist[k, H_TL] = tL
     dN, dM, dL = crack_openings(eN, eM, eL, tN, tM, tL, ell, p[P_INV_E0], p[P_INV_ET])
-    out[OUT_TN] = tN
-    out[OUT_TM] = tM
-    out[OUT_TL] = tL
-    out[OUT_DN] = dN
-    out[OUT_DM] = dM
-    out[OUT_DL] = dL
+    return tN, tM, tL, dN, dM, dL
 
 
-@njit(cache=True, error_model="numpy", nogil=True, parallel=True)
+@law_jit
+def facet_update(eN, eM, eL, eV, ell, p, h, out):
+    """One facet with its own history row: :func:`facet_law` on ``h``, results to ``out``.
+
+    Parameters
+    ----------
+    eN, eM, eL, eV, ell, p
+        As :func:`facet_law`.
+    h : float64[N_HISTORY]
+        This facet's history, updated in place.
+    out : float64[>= 6]
+        Written with t_N, t_M, t_L [Pa] and delta_N, delta_M, delta_L [m].
+    """
+    _store(out.reshape((1, out.shape[0])), 0,
+           facet_law(eN, eM, eL, eV, ell, p, h.reshape((1, h.shape[0])), 0))
+
+
+@law_jit_inline
+def _store(out, i, r):
+    """out[i, :6] = the (t_N, t_M, t_L, delta_N, delta_M, delta_L) tuple of :func:`facet_law`."""
+    out[i, OUT_TN] = r[0]
+    out[i, OUT_TM] = r[1]
+    out[i, OUT_TL] = r[2]
+    out[i, OUT_DN] = r[3]
+    out[i, OUT_DM] = r[4]
+    out[i, OUT_DL] = r[5]
+
+
+@njit(**LAW_NJIT_PARALLEL)
 def _update_facets(strain, eV, ell, p, hist, out):
     n = strain.shape[0]
     for i in prange(n):
-        facet_update(strain[i, 0], strain[i, 1], strain[i, 2], eV[i], ell[i], p, hist[i], out[i])
+        _store(out, i, facet_law(strain[i, 0], strain[i, 1], strain[i, 2], eV[i], ell[i], p,
+                                 hist, i))
 
 
 def init_history(n_facets: int, params=None) -> np.ndarray:

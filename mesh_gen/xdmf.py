@@ -38,6 +38,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import h5py
 import numpy as np
@@ -118,19 +119,25 @@ def collection(name: str, grids: list[Grid], kind: str = "Temporal") -> ET.Eleme
     return c
 
 
-def write_file(path: str | Path, grids: list[ET.Element], comment: str = "") -> Path:
-    """Write an XDMF 3 file holding ``grids`` (collections or grids); atomic replace."""
-    path = Path(path)
-    root = ET.Element("Xdmf", Version="3.0")
-    dom = ET.SubElement(root, "Domain")
-    if comment:
-        dom.append(ET.Comment(f" {comment} "))
-    dom.extend(grids)
-    ET.indent(root)
+def _xml(e: ET.Element, level: int) -> str:
+    """``e`` serialised on its own lines, indented as at depth ``level``."""
+    ET.indent(e, level=level)
+    return "  " * level + ET.tostring(e, encoding="unicode").strip() + "\n"
+
+
+def _replace(path: Path, body: str) -> Path:
+    """Write the document around ``body`` (the Domain's content) to ``path``, atomically."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text('<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n")
+    tmp.write_text('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n' + body
+                   + "  </Domain>\n</Xdmf>\n")
     tmp.replace(path)
     return path
+
+
+def write_file(path: str | Path, grids: list[ET.Element], comment: str = "") -> Path:
+    """Write an XDMF 3 file holding ``grids`` (collections or grids); atomic replace."""
+    head = f"  <!-- {comment} -->\n" if comment else ""
+    return _replace(Path(path), head + "".join(_xml(g, 2) for g in grids))
 
 
 # -- time series over a results file ---------------------------------------------------
@@ -179,34 +186,35 @@ class TimeSeries:
                 if s.topology == "Polyvertex" and s.connectivity is None:
                     # the Xdmf3 readers make no cells of a Polyvertex without one
                     h5[f"{s.name}/vertex_ids"] = np.arange(s.n_points, dtype=np.int64)
-        self.times = []
-        for t in times:
-            self._views(len(self.times))
-            self.times.append(float(t))
+        self.times = [float(t) for t in times]
+        self._text: dict[str, list[str]] = {}
         if self.times:
+            self._views(range(len(self.times)))
             self._write()
 
     def add_frame(self, t: float) -> None:
-        self._views(len(self.times))
         self.times.append(float(t))
+        self._views(range(len(self.times) - 1, len(self.times)))
         self._write()
 
-    def _views(self, i: int) -> None:
-        n = i + 1
+    def _views(self, frames: range) -> None:
         with h5py.File(self.vis, "a") as h5:
-            for s in self.series:
-                for _name, ds, shape, _c in s.fields:
-                    key = f"{ds}/{i}"
-                    if key in h5:
-                        del h5[key]
-                    layout = h5py.VirtualLayout(shape=shape, dtype="f8")
-                    layout[...] = h5py.VirtualSource(self.results, ds, shape=(n, *shape))[i]
-                    h5.create_virtual_dataset(key, layout, fillvalue=np.nan)
+            for i in frames:
+                for s in self.series:
+                    for _name, ds, shape, _c in s.fields:
+                        key = f"{ds}/{i}"
+                        if key in h5:
+                            del h5[key]
+                        layout = h5py.VirtualLayout(shape=shape, dtype="f8")
+                        src = h5py.VirtualSource(self.results, ds, shape=(i + 1, *shape))
+                        layout[...] = src[i]
+                        h5.create_virtual_dataset(key, layout, fillvalue=np.nan)
 
     def _write(self) -> None:
+        # a frame's grid never changes once written: each is serialised once
         h5, vis = self.results, self.vis.name
         f8 = np.dtype("f8")
-        cols = []
+        body = []
         for s in self.series:
             if s.connectivity is not None:
                 conn = Item(h5, *s.connectivity)
@@ -215,14 +223,17 @@ class TimeSeries:
             else:
                 conn = None
             points = Item(h5, s.points, (s.n_points, 3), f8)
-            grids = [Grid(f"{s.frame_name}{i}", s.topology, s.n_elements, points, conn,
-                          s.nodes_per_element, time=t,
-                          fields=tuple(Field(name, Item(vis, f"{ds}/{i}", shape, f8), center,
-                                             source=f"{h5}:{ds}[{i}]")
-                                       for name, ds, shape, center in s.fields))
-                     for i, t in enumerate(self.times)]
-            cols.append(collection(s.name, grids))
-        write_file(self.path, cols)
+            done = self._text.setdefault(s.name, [])
+            for i in range(len(done), len(self.times)):
+                grid = Grid(f"{s.frame_name}{i}", s.topology, s.n_elements, points, conn,
+                            s.nodes_per_element, time=self.times[i],
+                            fields=tuple(Field(name, Item(vis, f"{ds}/{i}", shape, f8), center,
+                                               source=f"{h5}:{ds}[{i}]")
+                                         for name, ds, shape, center in s.fields))
+                done.append(_xml(grid.element(), 3))
+            body.append(f'    <Grid Name={quoteattr(s.name)} GridType="Collection" '
+                        'CollectionType="Temporal">\n' + "".join(done) + "    </Grid>\n")
+        _replace(self.path, "".join(body))
 
 
 # -- the mesh export -------------------------------------------------------------------

@@ -13,7 +13,8 @@ from the data themselves (the mesh, ``mech.h5``, ``flow.h5``), not from the XDMF
   through ``xvfb-run -a pvbatch tests/paraview/check_xdmf.py`` (skipped, saying why,
   where pvbatch or xvfb-run is absent): the same names, counts, components and times,
   and per time step the sum of every array equal to the data's within
-  1e-12 x sum |values| (the script adds in another order).
+  1e-12 x sum |values| (the script adds in another order);
+* a rebuild at once (a resumed run) writes the frame-by-frame text to the byte.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import pytest
 from xdmf_samples import write_samples
 
 from mesh_gen.io import read_mesh
+from mesh_gen.xdmf import Series, TimeSeries
 
 vtk = pytest.importorskip("vtk", reason="the test extra installs vtk (pip install -e .[test])")
 from vtkmodules.util.numpy_support import vtk_to_numpy  # noqa: E402
@@ -190,3 +192,23 @@ def test_paraview_three_readers_every_field_and_time(samples):
                     v = np.asarray(v, dtype=float)
                     assert abs(s - v.sum()) <= 1e-12 * np.abs(v).sum() + 1e-300, (
                         where, gname, f, s, v.sum())
+
+
+def test_rebuild_writes_what_frame_by_frame_wrote(samples, tmp_path):
+    """A resumed run rebuilds the views and the .xdmf at once (TimeSeries.rebuild): the
+    text is the frame-by-frame one to the byte and every view reads the same data."""
+    src = samples["flow"].parent
+    shutil.copy(src / "flow.h5", tmp_path / "flow.h5")
+    with h5py.File(src / "flow.h5") as h5:
+        n = h5["lattice/node_coords"].shape[0]
+        times = list(h5["frames/time"][:])
+    ts = TimeSeries(tmp_path / "flow.xdmf", tmp_path / "flow.h5", [Series(
+        "flow", "flow_", "Polyvertex", n, "/lattice/node_coords", n, nodes_per_element=1,
+        fields=(("p", "/frames/pressure", (n,), "Node"),))])
+    ts.rebuild(times)
+    assert (tmp_path / "flow.xdmf").read_text() == samples["flow"].read_text()
+    with h5py.File(src / "flow.vis.h5") as a, h5py.File(tmp_path / "flow.vis.h5") as b:
+        for i in range(len(times)):
+            key = f"frames/pressure/{i}"
+            assert a[key].is_virtual and b[key].is_virtual
+            assert np.array_equal(a[key][()], b[key][()])

@@ -13,20 +13,20 @@ timeout:
 
 What is compared, and to what:
 
-* N = 1, 2, 3, 4 against each other: displacements and facet histories
-  (damage) bit-identical. Each owned particle's force is summed over its
-  facets in global facet order whatever the partition, and every kernel sees
-  the same inputs, so nothing may differ.
-* against the serial solver with ``scatter = "csr"`` (the same kernels): the
-  serial step driver records the facet fields of the last step of every
-  ``advance_to`` with the fused "chunks" kernel, whose strain arithmetic and
-  per-particle summation differ from the csr kernels by round-off; so the
-  distributed run equals it bit for bit through one ``advance_to`` (checked,
-  ``u`` after the first window) and to round-off after several (bound
-  1e-9 of the largest displacement, measured below that by orders).
-* against the default serial solver (``"chunks"``): round-off in every step;
-  the same bound. A fracturing run could amplify round-off at a bifurcation;
-  this one does not (measured difference printed by the test).
+* the default scatter (``"chunks"``), N = 1, 2, 3, 4 against the serial
+  solver and each other: displacements, facet histories (damage) and
+  reactions to round-off, bound 1e-9 of the largest value (measured
+  1e-15..1e-14, printed by the test). Not zero: each rank sums a particle's
+  facet forces in two slabs (its interior tets, then its boundary tets), so
+  the grouping of the floating-point sum depends on the partition, as it
+  depends on the thread count in the serial solver. A fracturing run could
+  amplify round-off at a bifurcation; this one does not.
+* ``scatter = "csr"``, N = 1 and 3: bit-identical to each other (each owned
+  particle's force is summed over its facets in global facet order whatever
+  the partition, and every kernel sees the same inputs), and to the serial
+  csr run through the first ``advance_to`` (after it, the serial step driver
+  records the facet fields of each window's last step with the fused
+  "chunks" kernel, whose strain arithmetic differs by round-off).
 * the energy balance closes the same: external, internal, kinetic within
   1e-9 (relative) of the serial figures (the per-rank partial sums are added
   in another order), and the balance residual the same to 1e-9 of the work.
@@ -188,7 +188,7 @@ def run_serial(name: str, scatter: str = "chunks", n_windows: int | None = None)
     return out
 
 
-def driver(name: str, out: str) -> None:
+def driver(name: str, scatter: str, out: str) -> None:
     """The MPI side: the distributed run of case ``name``; rank 0 saves ``out`` (.npz)."""
     from mpi4py import MPI
 
@@ -196,7 +196,7 @@ def driver(name: str, out: str) -> None:
     from mesh_gen.build import build_mesh
 
     comm = MPI.COMM_WORLD
-    case = _case(name)
+    case = _case(name, f'[mech]\nscatter = "{scatter}"\n')
     mesh = build_mesh(case)
     s = DistributedMechSolver(case, mesh, None, comm=comm)
     s.initialize()
@@ -232,7 +232,7 @@ if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--serial":
 if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--driver":
     sys.path.insert(0, str(REPO))
     try:
-        driver(sys.argv[2], sys.argv[3])
+        driver(sys.argv[2], sys.argv[3], sys.argv[4])
     except BaseException:
         import traceback
 
@@ -249,6 +249,7 @@ pytest.importorskip("mpi4py", reason="needs the mpi extra: pip install 'mldpm[mp
 pytest.importorskip("pymetis", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
 
 RANKS = (1, 2, 3, 4)
+CSR_RANKS = (1, 3)
 #: hard limit of one mpiexec run [s] (measured 5-25 s each, 4 ranks on 2 busy cores)
 TIMEOUT = 240.0
 
@@ -258,11 +259,12 @@ def results(request, tmp_path_factory):
     name = request.param
     d = tmp_path_factory.mktemp(name)
     par = {}
-    for n in RANKS:
-        out = d / f"n{n}.npz"
-        r = mpirun(n, [__file__, "--driver", name, str(out)], TIMEOUT)
-        assert r.returncode == 0, f"mpiexec -n {n} failed:\n{r.stdout}\n{r.stderr[-3000:]}"
-        par[n] = dict(np.load(out))
+    for scatter, ranks in (("chunks", RANKS), ("csr", CSR_RANKS)):
+        for n in ranks:
+            out = d / f"{scatter}{n}.npz"
+            r = mpirun(n, [__file__, "--driver", name, scatter, str(out)], TIMEOUT)
+            assert r.returncode == 0, f"mpiexec -n {n} failed:\n{r.stdout}\n{r.stderr[-3000:]}"
+            par[n if scatter == "chunks" else f"csr{n}"] = dict(np.load(out))
     ser = []
     for scatter in ("csr", "chunks"):
         # one numba thread, as each rank: the serial solver's Biot row and stable step are
@@ -277,38 +279,32 @@ def results(request, tmp_path_factory):
     return name, par, ser[0], ser[1]
 
 
-def test_ranks_agree_bit_for_bit(results):
-    name, par, _, _ = results
-    ref = par[1]
-    for n in RANKS[1:]:
-        assert np.array_equal(par[n]["u"], ref["u"]), (name, n)
-        assert np.array_equal(par[n]["history"], ref["history"]), (name, n)
-        assert par[n]["halo"].sum() > 0
-        assert np.allclose(par[n]["energy"], ref["energy"], rtol=1e-12, atol=0.0), (name, n)
+def test_csr_ranks_agree_bit_for_bit(results):
+    name, par, csr, _ = results
+    a, b = par["csr1"], par["csr3"]
+    assert np.array_equal(a["u"], b["u"]), name
+    assert np.array_equal(a["history"], b["history"]), name
+    assert b["halo"].sum() > 0
+    assert np.allclose(a["energy"], b["energy"], rtol=1e-12, atol=0.0), name
+    assert np.array_equal(b["first_u"], csr["first_u"])      # = the serial csr run
 
 
-def test_first_window_equals_serial_csr_bit_for_bit(results):
-    _, par, csr, _ = results
-    assert np.array_equal(par[2]["first_u"], csr["first_u"])
-
-
-def test_against_serial_solvers(results):
+def test_ranks_and_serial_agree_to_round_off(results):
     name, par, csr, chunks = results
     from mech_solver.law import H_EN_MAX
 
-    for label, ser in (("csr", csr), ("chunks", chunks)):
-        for n in (1, 4):
+    for label, ser in (("serial chunks", chunks), ("serial csr", csr), ("N=1", par[1])):
+        for n in RANKS:
             p = par[n]
             scale = np.abs(ser["u"]).max()
             du = np.abs(p["u"] - ser["u"]).max() / scale
             dh = np.abs(p["history"][:, H_EN_MAX] - ser["history"][:, H_EN_MAX]).max() / max(
                 np.abs(ser["history"][:, H_EN_MAX]).max(), 1e-300)
             de = np.abs(p["energy"] - ser["energy"]).max() / np.abs(ser["energy"]).max()
-            print(f"{name} N={n} vs serial {label}: |du|/max|u| {du:.2e}, "
-                  f"e_N,max {dh:.2e}, energies {de:.2e}")
-            assert du < 1e-9 and dh < 1e-9 and de < 1e-9, (name, label, n, du, dh, de)
-            assert np.allclose(p["reactions"], ser["reactions"], rtol=1e-9,
-                               atol=1e-9 * np.abs(ser["reactions"]).max())
+            dr = np.abs(p["reactions"] - ser["reactions"]).max() / np.abs(ser["reactions"]).max()
+            print(f"{name} N={n} vs {label}: |du|/max|u| {du:.2e}, e_N,max {dh:.2e}, "
+                  f"energies {de:.2e}, reactions {dr:.2e}")
+            assert du < 1e-9 and dh < 1e-9 and de < 1e-9 and dr < 1e-9, (name, label, n)
 
 
 def test_energy_balance_closes_the_same(results):

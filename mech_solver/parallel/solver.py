@@ -14,12 +14,21 @@ arrays. One explicit step on a rank, the same sub-steps as
     -> gather per owned particle (CSR, global facet order) -> finish_step
     -> impose_velocity_energy
 
-The kernels are the serial solver's (``_facet_forces_store`` of the ``csr``
-scatter, ``_gather_csr``, ``_kick_drift``, ``_finish_step``, ...), called on
-the per-rank flat arrays. A particle's force is summed over its facets in the
-same order as the serial ``csr`` scatter, so the motion does not depend on
-the number of ranks (bit for bit); the energy terms are per-rank partial sums
-added once per block of steps with one ``Allreduce`` (round-off differences).
+The kernels are the serial solver's, called on the per-rank flat arrays, and
+``[mech] scatter`` chooses between two of them as in the serial solver:
+
+* ``"chunks"`` (default): ``_facet_forces_chunks`` with one slab for the
+  interior tets and one for the boundary tets, summed in ``_finish_step``.
+  A particle's force is then grouped by the partition, so runs on different
+  numbers of ranks agree to round-off (measured 1e-14 of the motion);
+* ``"csr"``: ``_facet_forces_store`` + ``_gather_csr``, each particle's facets
+  in global facet order: the motion does not depend on the number of ranks,
+  bit for bit, and equals the serial ``csr`` run's; 2.2 x slower per facet at
+  one thread (the serial csr scheme's own cost, benchmarks/mech_mpi_scaling.py).
+
+The other particle kernels are ``_kick_drift``, ``_impose_displacement``,
+``_finish_step``, ``_impose_velocity_energy``. The energy terms are per-rank
+partial sums added once per block of steps with one ``Allreduce``.
 The facet fields of an output (strain, traction, opening) are read from the
 history (the law stores the step's strains and tractions there) and the tets'
 e_V from the displacements, so no extra recording pass is run.
@@ -36,7 +45,12 @@ import time
 import numpy as np
 
 from .. import integrator as it
-from ..facet_forces import _facet_forces_store, _gather_csr, _pressure_forces_chunks
+from ..facet_forces import (
+    _facet_forces_chunks,
+    _facet_forces_store,
+    _gather_csr,
+    _pressure_forces_chunks,
+)
 from ..law.kernel import H_TL, H_TM, H_TN, H_WORK
 from ..output import MechWriter, damage_indicator
 from ..solver import InstabilityError, MechSolver
@@ -94,8 +108,14 @@ class DistributedMechSolver(MechSolver):
         self.geom = np.ascontiguousarray(fs.geom[L.facets_g])
         self.tet_grad = np.ascontiguousarray(fs.tet_grad[L.tets_g])
         self.hist = np.ascontiguousarray(self.history[L.facets_g])
-        self.force = np.zeros((L.facets_g.size, 3))
+        self.scatter = self.settings.scatter
+        self.facet_local = np.ascontiguousarray(fs.facet_local[L.facets_g])
+        csr = self.scatter == "csr"
+        self.force = np.zeros((L.facets_g.size if csr else 0, 3))
         self._acc1 = np.zeros((1, n_own, 6))
+        self._acc2 = np.zeros((2, L.n_local if not csr else 0, 6))
+        self._slabs = self._acc1 if csr else self._acc2
+        self._no_rec = (np.zeros((0, 3)), np.zeros(0))
         self._acc_p = np.zeros((1, L.n_local, 6))
         self.mass = np.ascontiguousarray(self.mass[L.owned_g])
         self.inv_mass = np.ascontiguousarray(self.inv_mass[L.owned_g])
@@ -133,6 +153,17 @@ class DistributedMechSolver(MechSolver):
         u = self._u_all
         ni = L.n_interior
         self.halo.start(u)
+        if self.scatter != "csr":
+            k = 12 * ni
+            r3, r1 = self._no_rec
+            _facet_forces_chunks(u, self.coords, self.facet_local[:k], self.geom[:k],
+                                 L.tet_nodes[:ni], self.tet_grad[:ni], self.params,
+                                 self.hist[:k], self._acc2[0:1], False, r3, r3, r3, r1)
+            self.halo.finish(u)
+            _facet_forces_chunks(u, self.coords, self.facet_local[k:], self.geom[k:],
+                                 L.tet_nodes[ni:], self.tet_grad[ni:], self.params,
+                                 self.hist[k:], self._acc2[1:2], False, r3, r3, r3, r1)
+            return
         if ni:
             _facet_forces_store(u, self.coords, L.facet_particles[:12 * ni], self.geom[:12 * ni],
                                 L.tet_nodes[:ni], self.tet_grad[:ni], self.params,
@@ -167,7 +198,7 @@ class DistributedMechSolver(MechSolver):
             it._kick_drift(u, v, du, f, self.inv_mass, self.c, dt)
             it._impose_displacement(u, v, du, self.bc_dof, self.bc_of, g_u[k], dt)
             self._facet_forces()
-            a, b, c_, e = it._finish_step(self._acc1, w[k], self._basis, st.f_int, st.f_ext, f,
+            a, b, c_, e = it._finish_step(self._slabs, w[k], self._basis, st.f_int, st.f_ext, f,
                                           v, du, self.mass, self.inv_mass, self.c, dt)
             wr, dke = it._impose_velocity_energy(v, f, self.mass, du, self.bc_dof, self.bc_of,
                                                  g_v[k], dt, st.reaction)
@@ -210,7 +241,7 @@ class DistributedMechSolver(MechSolver):
         st = self.state
         it._combine(self.load_weights(0.0), self._basis, st.f_ext)
         self._facet_forces()
-        np.copyto(st.f_int, self._acc1[0])
+        np.copyto(st.f_int, self._slabs[:, :self.layout.n_own].sum(axis=0))
         it._sum_forces(st.f_int, st.f_ext, np.zeros_like(st.f), st.f)
         sch = self.schedule
         info = {

@@ -1,0 +1,274 @@
+"""Strong scaling of the distributed explicit LDPM (issue 15): step time, halo, partition.
+
+    python3 benchmarks/mech_mpi_scaling.py [--ranks 1,2] [--size 0.15,0.15,0.3]
+        [--steps 200] [--repeat 3] [--law elastic|fracture] [--json out.json]
+    python3 benchmarks/mech_mpi_scaling.py --surface [--size ...] [--parts 2,4,...]
+
+The first form builds (or reuses from the mesh cache) a prism of 6-12 mm
+aggregates, runs ``--steps`` explicit steps under ``mpiexec -n N`` for each N
+(one numba thread per rank) and, for reference, the serial ``MechSolver`` at
+1 and 2 numba threads. Per run: seconds per step (best of ``--repeat``
+blocks), M facet-updates/s, the halo's bytes per step and the time a rank
+waited for it (the part the interior facets did not hide), the partition
+quality (METIS and RCB), one gathered ``write_output`` (rank 0 writes
+``mech.h5``) and an MPI ping-pong (latency of 8 B, bandwidth of 4 MB) between
+ranks 0 and 1. The load (``uptime``) is printed before each run.
+
+``--law elastic`` is uniaxial compression inside the elastic range (the
+complete law on its elastic fast path); ``--law fracture`` a tension run
+taken past the peak before the timed steps (softening facets).
+
+The second form (``--surface``) partitions a mesh with METIS into each of
+``--parts`` and prints facets, ghosts and redundant tets per part: the
+surface-to-volume of the partition that docs/scaling.md extrapolates with.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+CASE = """
+[mesh]
+geometry = "prism"
+seed = 1
+size = [{sx}, {sy}, {sz}]
+[mesh.aggregates]
+d_min = 0.006
+d_max = 0.012
+volume_fraction = 0.5
+[mech.material]
+rho_s = 2400.0
+E0 = 3.0e10
+alpha = 0.25
+sigma_t = 3.0e6
+l_t = 0.05
+r_st = 2.7
+[mech.time]
+mass_damping = 2.0e4
+[mech.output]
+xdmf = false
+[[mech.bc]]
+name = "bottom"
+set = "bottom"
+components = ["all"]
+[[mech.bc]]
+name = "top"
+set = "top"
+components = ["uz"]
+kind = "displacement"
+value = {u}
+history = "ramp"
+rise_time = {rise}
+[coupling]
+t_sim = {rise}
+n_sync = 1
+"""
+
+
+def case_text(size, law: str) -> str:
+    sx, sy, sz = size
+    if law == "elastic":
+        return CASE.format(sx=sx, sy=sy, sz=sz, u=-2e-5 * sz, rise=1e-3)
+    return CASE.format(sx=sx, sy=sy, sz=sz, u=4e-4 * sz, rise=2e-3)
+
+
+def _uptime() -> str:
+    return Path("/proc/loadavg").read_text().split(" ")[0]
+
+
+def worker(args) -> None:
+    """Under mpiexec: one distributed run; rank 0 prints a JSON line."""
+    import numba
+    import numpy as np
+    from mpi4py import MPI
+
+    from ipc.case import Case
+    from mech_solver.parallel.cli import load_mesh
+    from mech_solver.parallel.partition import partition_particles, partition_quality
+    from mech_solver.parallel.solver import DistributedMechSolver
+
+    comm = MPI.COMM_WORLD
+    rank, size = comm.Get_rank(), comm.Get_size()
+    numba.set_num_threads(1)
+    case = Case.from_text(case_text(args.size, args.law), "scaling.toml")
+    mesh, _ = load_mesh(comm, case, None)
+    res = {"ranks": size, "facets": mesh.facets.n, "tets": mesh.tets.n,
+           "particles": mesh.particles.n, "law": args.law}
+    if rank == 0 and size > 1:
+        for method in ("metis", "rcb"):
+            w0 = time.perf_counter()
+            parts = partition_particles(mesh.particles.coords, mesh.tets.nodes, size, method)
+            q = partition_quality(parts, mesh.tets.nodes, mesh.facets.particles)
+            q["seconds"] = time.perf_counter() - w0
+            res[f"partition_{method}"] = q
+    out_dir = Path(args.tmp) / f"out{size}"
+    s = DistributedMechSolver(case, mesh, out_dir, comm=comm)
+    s.initialize()
+    dt = s.dt
+    if args.law == "fracture":      # past the peak: a third of the ramp
+        n_pre = int(0.35 * 2e-3 / dt)
+        s.run_steps(n_pre, dt)
+        res["pre_steps"] = n_pre
+    else:
+        s.run_steps(5, dt)
+    best = None
+    waits = []
+    for _ in range(args.repeat):
+        s.halo.wait_seconds = 0.0
+        comm.Barrier()
+        w0 = time.perf_counter()
+        s.run_steps(args.steps, dt)
+        comm.Barrier()
+        w = (time.perf_counter() - w0) / args.steps
+        waits.append(comm.allreduce(s.halo.wait_seconds / args.steps, op=MPI.MAX))
+        best = w if best is None else min(best, w)
+    res["s_per_step"] = best
+    res["halo_wait_per_step_max"] = min(waits)
+    res["mfu_per_s"] = mesh.facets.n / best / 1e6
+    res["halo_bytes_per_step"] = comm.allgather(s.halo.bytes_per_step)
+    res["computed_tets"] = comm.allgather(int(s.layout.tets_g.size))
+    res["ghosts"] = comm.allgather(int(s.layout.ghost_g.size))
+    comm.Barrier()
+    w0 = time.perf_counter()
+    s.write_output()
+    comm.Barrier()
+    res["output_seconds"] = time.perf_counter() - w0
+    s.finalize()
+    if size >= 2:                                      # ping-pong rank 0 <-> 1
+        for nbytes in (8, 4 << 20):
+            buf = np.zeros(nbytes // 8)
+            reps = 200 if nbytes == 8 else 20
+            comm.Barrier()
+            w0 = time.perf_counter()
+            for _ in range(reps):
+                if rank == 0:
+                    comm.Send(buf, dest=1)
+                    comm.Recv(buf, source=1)
+                elif rank == 1:
+                    comm.Recv(buf, source=0)
+                    comm.Send(buf, dest=0)
+            half = (time.perf_counter() - w0) / reps / 2
+            res[f"pingpong_{nbytes}B_s"] = half
+    if rank == 0:
+        print("RESULT " + json.dumps(res), flush=True)
+
+
+def serial(args) -> None:
+    """One serial MechSolver run at NUMBA_NUM_THREADS threads: s/step."""
+    import numba
+
+    from ipc.case import Case
+    from mech_solver.solver import MechSolver
+    from mesh_gen.cache import mesh_for_case
+
+    case = Case.from_text(case_text(args.size, args.law), "scaling.toml")
+    mesh, _ = mesh_for_case(case)
+    s = MechSolver(case, mesh, None)
+    s.initialize()
+    dt = s.dt
+    if args.law == "fracture":
+        s.run_steps(int(0.35 * 2e-3 / dt), dt)
+    else:
+        s.run_steps(5, dt)
+    best = None
+    for _ in range(args.repeat):
+        w0 = time.perf_counter()
+        s.run_steps(args.steps, dt)
+        w = (time.perf_counter() - w0) / args.steps
+        best = w if best is None else min(best, w)
+    print("RESULT " + json.dumps({"serial_threads": numba.get_num_threads(),
+                                  "s_per_step": best, "facets": mesh.facets.n,
+                                  "mfu_per_s": mesh.facets.n / best / 1e6}), flush=True)
+
+
+def surface(args) -> None:
+    """Ghosts and redundant tets of METIS partitions of one mesh into each of --parts."""
+    from ipc.case import Case
+    from mech_solver.parallel.partition import partition_particles, partition_quality
+    from mesh_gen.cache import mesh_for_case
+
+    case = Case.from_text(case_text(args.size, "elastic").replace(
+        "d_min = 0.006", f"d_min = {args.d_min}").replace("d_max = 0.012",
+                                                           f"d_max = {2 * args.d_min}"),
+        "surface.toml")
+    w0 = time.perf_counter()
+    mesh, _ = mesh_for_case(case)
+    print(f"mesh {mesh.particles.n} particles, {mesh.tets.n} tets, {mesh.facets.n} facets "
+          f"({time.perf_counter() - w0:.1f} s)", flush=True)
+    for n in args.parts:
+        w0 = time.perf_counter()
+        parts = partition_particles(mesh.particles.coords, mesh.tets.nodes, n, "metis")
+        q = partition_quality(parts, mesh.tets.nodes, mesh.facets.particles)
+        q.pop("owned_particles")
+        comp = q.pop("computed_tets")
+        gh = q.pop("ghosts")
+        q.update(seconds=time.perf_counter() - w0, tets_per_part=mesh.tets.n / n,
+                 ghosts_mean=sum(gh) / n, ghosts_max=max(gh), computed_max=max(comp))
+        print("RESULT " + json.dumps(q), flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--ranks", default="1,2")
+    ap.add_argument("--size", default="0.15,0.15,0.3")
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--law", default="elastic", choices=["elastic", "fracture"])
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--no-serial", action="store_true")
+    ap.add_argument("--surface", action="store_true")
+    ap.add_argument("--parts", default="2,4,8,16,32,64")
+    ap.add_argument("--d-min", type=float, default=0.006)
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--serial", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--tmp", default="/tmp/mech_mpi_scaling")
+    args = ap.parse_args()
+    args.size = [float(x) for x in args.size.split(",")]
+    args.parts = [int(x) for x in args.parts.split(",")]
+    if args.worker:
+        return worker(args)
+    if args.serial:
+        return serial(args)
+    if args.surface:
+        return surface(args)
+    from mech_solver.parallel.cli import mpiexec_command
+
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
+    base = ["--size", ",".join(map(str, args.size)), "--steps", str(args.steps), "--repeat",
+            str(args.repeat), "--law", args.law, "--tmp", args.tmp]
+    results = []
+    runs = [("mpi", int(n)) for n in args.ranks.split(",")]
+    if not args.no_serial:
+        runs += [("serial", 1), ("serial", 2)]
+    for kind, n in runs:
+        if kind == "mpi":
+            cmd = mpiexec_command(n, "x")[:3] + [sys.executable, __file__, "--worker", *base]
+            e = dict(env, NUMBA_NUM_THREADS="1")
+        else:
+            cmd = [sys.executable, __file__, "--serial", *base]
+            e = dict(env, NUMBA_NUM_THREADS=str(n))
+        load = _uptime()
+        r = subprocess.run(cmd, env=e, capture_output=True, text=True, timeout=3600)
+        lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
+        if r.returncode != 0 or not lines:
+            print(r.stdout[-2000:], r.stderr[-4000:])
+            raise SystemExit(f"{kind} {n} failed")
+        res = json.loads(lines[-1][7:])
+        res.update(kind=kind, n=n, load_before=load, load_after=_uptime())
+        results.append(res)
+        print(json.dumps(res), flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,7 +1,6 @@
 """The one door to linear algebra: ``LinearSolver.setup(A)``, ``.solve(b)``.
 
-Newton (``flow_solver.newton``) sees only this interface, so a PETSc backend
-(``petsc4py`` KSP + PC) can slot in by implementing the same methods. Backends:
+Newton (``flow_solver.newton``) sees only this interface. Backends:
 
 * ``direct`` -- sparse LU (``scipy.sparse.linalg.splu``, COLAMD ordering).
   Exact; the factorization is reused for as long as the matrix is unchanged.
@@ -18,7 +17,9 @@ Newton (``flow_solver.newton``) sees only this interface, so a PETSc backend
   diagonal entry moved by more than ``REUSE_DIAG_CHANGE``; then it is set up
   again, and that set-up keeps the splittings and interpolations and redoes
   only the Galerkin products (:class:`AMGCG`; a cracked step then costs a
-  fifth of a full set-up, benchmarks/flow_step.py).
+  fifth of a full set-up, docs/linear-solvers.md).
+* ``petsc`` -- CG with BoomerAMG or GAMG in PETSc (``flow_solver.petsc``),
+  distributed by rows under ``mpiexec``; needs petsc4py.
 
 ``setup`` builds the factorization or preconditioner *and* sets the operator;
 ``set_operator`` swaps in a matrix with new values but the same pattern while
@@ -49,7 +50,7 @@ try:  # optional
 except ImportError:  # pragma: no cover - depends on the machine
     pyamg = None
 
-BACKENDS = ("direct", "cg-jacobi", "cg-amg")
+BACKENDS = ("direct", "cg-jacobi", "cg-amg", "petsc")
 #: "auto" picks the direct solver up to this many unknowns, CG above
 AUTO_DIRECT_MAX = 5_000
 #: a kept AMG hierarchy is rebuilt when CG needs more than REUSE_FACTOR times the
@@ -320,7 +321,7 @@ def resolve_backend(name: str, n_unknowns: int) -> str:
 
 def make_solver(name: str, n_unknowns: int, rtol: float = 1e-10,
                 max_iter: int = 10_000) -> LinearSolver:
-    """A linear solver by name (``auto``, ``direct``, ``cg-jacobi``, ``cg-amg``)."""
+    """A linear solver by name (``auto``, ``direct``, ``cg-jacobi``, ``cg-amg``, ``petsc``)."""
     name = resolve_backend(name, n_unknowns)
     if name == "direct":
         return DirectSolver()
@@ -330,4 +331,8 @@ def make_solver(name: str, n_unknowns: int, rtol: float = 1e-10,
         if pyamg is None:
             raise LinearSolveError("linear = \"cg-amg\" needs the pyamg package")
         return AMGCG(rtol, max_iter)
+    if name == "petsc":
+        from .petsc import PetscCG  # imports petsc4py, which starts MPI: only when asked
+
+        return PetscCG(rtol, max_iter)
     raise ValueError(f"unknown linear solver {name!r}; choose one of {BACKENDS}")

@@ -216,7 +216,8 @@ class AMGCG(_CG):
     (benchmarks/flow_step.py, docs/linear-solvers.md). A refreshed hierarchy
     whose first solve needs more than ``REUSE_FACTOR`` times the iterations of
     the last full build plus ``REUSE_SLACK`` (a crack where there was none) is
-    rebuilt from scratch at once.
+    rebuilt from scratch at once; a kept hierarchy (``setup_still_good``) that
+    runs out is first refreshed on the current matrix.
     """
 
     name = "cg-amg"
@@ -281,11 +282,17 @@ class AMGCG(_CG):
             x = super()._solve(b, atol)
             self._build_iterations = self.last_iterations
             return x
-        # a kept or refreshed hierarchy: give it what a fresh build would need,
-        # else build from scratch and solve again
+        # a kept or refreshed hierarchy: give it what a fresh build would need;
+        # if it runs out, refresh a kept one and try again, then build from scratch
         full = self.max_iter
         self.max_iter = self._budget()
         try:
+            try:
+                return super()._solve(b, atol)
+            except LinearSolveError:
+                if not self.refresh or self._fresh:
+                    raise
+            self.setup(self.A)  # kept -> refreshed on the current matrix
             return super()._solve(b, atol)
         except LinearSolveError:
             self.max_iter = full

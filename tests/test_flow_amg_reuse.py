@@ -14,7 +14,10 @@ splittings and interpolations and redoes only the Galerkin products.
   couplings are 1e8 times stronger where there was none) is rebuilt within the
   solve once CG exceeds its budget (2 x + 10 the iterations of the last build),
   and the answer meets CG's own stopping rule (1e-10 ||b||, asserted at 1e-9
-  ||b||: the rule is on the recursive residual, this on the true one).
+  ||b||: the rule is on the recursive residual, this on the true one, plus
+  the rounding of B x itself, see assert_solves). A kept
+  hierarchy (the model's `setup_still_good`) that runs out of budget is
+  refreshed on the current matrix before anything is built.
 """
 
 from __future__ import annotations
@@ -93,6 +96,15 @@ def high_conductivity_region(A, rows, factor):
     return B
 
 
+def assert_solves(B, x, rhs):
+    """``B x = rhs`` to CG's rule (1e-10 ||rhs||) with 10x margin, plus the rounding of
+    ``B x`` itself (about 7 eps (|B| |x|)_i a row; 1e-13 leaves 100x margin: B's
+    entries span 1e8 here)."""
+    r = np.abs(B @ x - rhs)
+    bound = 1e-9 * np.linalg.norm(rhs) + 1e-13 * (abs(B) @ np.abs(x))
+    assert np.all(r <= bound), (r / bound).max()
+
+
 def test_galerkin_refresh_is_rap_and_still_solves(lattice):
     lat, where = lattice
     s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"),
@@ -115,7 +127,23 @@ def test_galerkin_refresh_is_rap_and_still_solves(lattice):
     x = lin.solve(rhs)
     assert lin.n_builds == 2  # the refresh ran out of budget: built again, solved
     exact = spla.spsolve(B.tocsc(), rhs)
-    # CG stops at 1e-10 of ||b||; B's condition number is about 1e8 worse than A's
-    np.testing.assert_allclose(B @ x, rhs, rtol=0, atol=1e-9 * np.linalg.norm(rhs))
+    assert_solves(B, x, rhs)
     print("after the new region:", lin.stats(), "iterations", lin.last_iterations,
           "max |x - LU| / max |LU|", np.abs(x - exact).max() / np.abs(exact).max())
+
+
+def test_kept_hierarchy_that_runs_out_is_refreshed_first(lattice):
+    lat, where = lattice
+    s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"),
+                 lat.geometry)
+    A = s.model.pattern.matrix(s.model._ws["data"]).copy().tocsr()
+    lin = linalg.AMGCG(1e-10, 10_000)
+    lin.setup(A)
+    rhs = np.random.default_rng(2).standard_normal(A.shape[0]) * A.diagonal()
+    lin.solve(rhs)
+    B = high_conductivity_region(A, np.arange(A.shape[0] // 3), 1e8)
+    lin.set_operator(B)  # what the model does while setup_still_good holds
+    x = lin.solve(rhs)
+    print("kept, then:", lin.stats())
+    assert lin.n_refreshes == 1  # tried before any new build
+    assert_solves(B, x, rhs)

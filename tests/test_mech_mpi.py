@@ -400,3 +400,59 @@ def _alive(pid: int) -> bool:
         return False
     s = Path(f"/proc/{pid}/stat")
     return s.exists() and s.read_text().split()[2] != "Z"
+
+
+def _coupled_run(case: Path, mesh: str, out: Path, n_ranks: int | None) -> tuple[int, int]:
+    """Both solvers over FIFOs as mldpm-run starts them; the mechanics serial or on N ranks."""
+    from ipc.channel import make_fifo_dir, remove_fifo_dir
+    from mech_solver.parallel.cli import mpiexec_command
+
+    out.mkdir(parents=True)
+    d = make_fifo_dir()
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
+    if n_ranks is None:
+        mech_cmd = [sys.executable, "-m", "mech_solver", str(case), "--mesh", mesh, "--out",
+                    str(out), "--coupled", str(d)]
+    else:
+        mech_cmd = mpiexec_command(n_ranks, str(case), mesh, str(out), coupled=str(d))
+    procs = []
+    try:
+        for name, cmd in (("flow", [sys.executable, "-m", "flow_solver", str(case), "--mesh",
+                                    mesh, "--out", str(out), "--coupled", str(d)]),
+                          ("mech", mech_cmd)):
+            procs.append(subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True,
+                                          stdout=open(out / f"{name}.log", "w"),
+                                          stderr=subprocess.STDOUT))
+        return tuple(p.wait(timeout=TIMEOUT) for p in procs)
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+        remove_fifo_dir(d)
+
+
+def test_coupled_demo_on_two_ranks_equals_serial(tmp_path):
+    """cases/demo.toml (Terzaghi, two-way, Gauss-Seidel): the mechanics on 2 ranks (rank 0
+    on the FIFOs) gives the serial coupled run's pressures and displacements to round-off
+    (measured 4.7e-16 and 5.8e-16 of their largest values)."""
+    import h5py
+
+    from ipc.case import Case
+    from mesh_gen.cache import mesh_for_case
+
+    case = REPO / "cases" / "demo.toml"
+    _, mesh = mesh_for_case(Case.load(str(case)))
+    for label, n in (("serial", None), ("mpi2", 2)):
+        codes = _coupled_run(case, str(mesh), tmp_path / label, n)
+        assert codes == (0, 0), (label, codes, (tmp_path / label / "mech.log").read_text()[-2000:])
+    ser, par = tmp_path / "serial", tmp_path / "mpi2"
+    for fn, key in (("flow.h5", "frames/pressure"), ("mech.h5", "tets/pressure"),
+                    ("mech.h5", "particles/displacement"), ("mech.h5", "particles/rotation"),
+                    ("mech.h5", "facets/strain"), ("mech.h5", "energy/external")):
+        with h5py.File(ser / fn) as a, h5py.File(par / fn) as b:
+            x, y = a[key][()], b[key][()]
+        assert x.shape == y.shape and x.shape[0] == 10, (key, x.shape, y.shape)
+        rel = np.abs(x - y).max() / np.abs(x).max()
+        print(f"coupled demo, 2 ranks vs serial: {fn}:{key} {rel:.2e}")
+        assert rel < 1e-9, (key, rel)
+    assert "[mech] coupled run done" in (par / "mech.log").read_text()

@@ -1,8 +1,9 @@
-"""``mpiexec -n N python3 -m mech_solver.parallel CASE [--mesh PATH] [--out DIR]``.
+"""``mpiexec -n N python3 -m mech_solver.parallel CASE [--mesh PATH] [--out DIR] [--coupled DIR]``.
 
-The standalone (one-way) explicit LDPM of a case on N MPI ranks: the same
-schedule and outputs as ``mldpm-mech CASE`` (one ``mech.h5``, written by rank
-0). Each rank runs one numba thread unless ``MLDPM_MECH_THREADS`` says
+The explicit LDPM of a case on N MPI ranks, standalone (one-way) or, with
+``--coupled FIFO_DIR``, as the mechanics of a coupled run (rank 0 on the FIFOs,
+:mod:`mech_solver.parallel.coupled`): the same schedule, messages and outputs
+as ``mldpm-mech`` (one ``mech.h5``, written by rank 0). Each rank runs one numba thread unless ``MLDPM_MECH_THREADS`` says
 otherwise. An error on any rank prints ``[mech rank r/N] error: ...`` and
 aborts the whole job (``MPI_Abort`` with the exit code of ``ipc.errors``);
 a rank killed from outside (kill -9) makes ``mpiexec`` end the others and exit
@@ -24,11 +25,13 @@ from ..cli import _log  # noqa: E402  (sets the BLAS/OpenMP thread defaults of m
 
 
 def mpiexec_command(n_ranks: int, case: str, mesh: str | None = None, out: str | None = None,
-                    method: str = "metis", mpiexec: str | None = None) -> list[str]:
+                    method: str = "metis", mpiexec: str | None = None,
+                    coupled: str | None = None, resume_from: int | None = None) -> list[str]:
     """argv of ``mpiexec -n N python -m mech_solver.parallel CASE ...`` (this interpreter).
 
-    ``mpiexec`` defaults to the one next to this Python (the mpich wheel
-    installs it there), else the first on PATH.
+    The drop-in for ``python -m mech_solver CASE --mesh M --out D --coupled F`` in an
+    orchestrator. ``mpiexec`` defaults to the one next to this Python (the mpich
+    wheel installs it there), else the first on PATH.
     """
     if mpiexec is None:
         here = Path(sys.executable).parent / "mpiexec"
@@ -39,6 +42,10 @@ def mpiexec_command(n_ranks: int, case: str, mesh: str | None = None, out: str |
         cmd += ["--mesh", str(mesh)]
     if out:
         cmd += ["--out", str(out)]
+    if coupled:
+        cmd += ["--coupled", str(coupled)]
+    if resume_from is not None:
+        cmd += ["--resume-from", str(int(resume_from))]
     return cmd
 
 
@@ -64,8 +71,9 @@ def load_mesh(comm, case, mesh_path: str | None):
 
 
 def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "metis",
-        comm=None) -> dict:
-    """The body of the command on every rank; returns the solver's summary."""
+        comm=None, coupled: str | None = None, resume_from: int | None = None) -> dict | None:
+    """The body of the command on every rank; returns the solver's summary (standalone)
+    or ``run_coupled``'s result on rank 0 (coupled; None on the other ranks)."""
     import numba
 
     from ipc.case import Case
@@ -99,6 +107,10 @@ def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "m
              f"halo {sum(q['halo_bytes_per_step'])} B/step) set up in "
              f"{time.monotonic() - t0:.1f} s; dt = {solver.dt:.4g} s; results in "
              f"{out_dir}/mech.h5")
+    if coupled:
+        from .coupled import run_coupled_ranks
+
+        return run_coupled_ranks(solver, schedule, coupled, comm, resume_from)
     solver.initialize()
     if schedule.is_output(0):
         solver.write_output()
@@ -125,6 +137,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--mesh", default=None, help="mesh.h5 (default: build/cache from [mesh])")
     ap.add_argument("--out", default=None, help="directory of mech.h5 (default: CASE-out)")
     ap.add_argument("--partition", default="metis", choices=["metis", "rcb"])
+    ap.add_argument("--coupled", default=None, help="FIFO directory of a coupled run")
+    ap.add_argument("--resume-from", type=int, default=None,
+                    help="restart a coupled run from its checkpoint at this sync point")
     args = ap.parse_args(argv)
     from mpi4py import MPI
 
@@ -132,7 +147,8 @@ def main(argv: list[str] | None = None) -> None:
 
     comm = MPI.COMM_WORLD
     try:
-        run(args.case, args.mesh, args.out, args.partition, comm)
+        run(args.case, args.mesh, args.out, args.partition, comm, args.coupled,
+            args.resume_from)
     except BaseException as exc:  # one rank's error must end every rank
         code = exit_code_for(exc)
         if code not in (3, 130):

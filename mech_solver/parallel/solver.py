@@ -370,9 +370,9 @@ class DistributedMechSolver(MechSolver):
                 "volumetric_strain": g["ev"],
                 "pressure_applied": np.ascontiguousarray(self.current_pressure())}
 
-    def fields_in(self, fields: dict[str, np.ndarray] | None) -> None:
-        """Pressures from rank 0 (``fields`` there; ignored elsewhere), broadcast, applied."""
-        fields = self.comm.bcast(fields if self.rank == 0 else None, root=0)
+    def fields_in(self, fields: dict[str, np.ndarray]) -> None:
+        """The serial fields_in; every rank must be given the pressures (in a coupled run
+        :class:`~mech_solver.parallel.coupled.Leader` broadcasts them with the call)."""
         super().fields_in(fields)
 
     def write_output(self) -> None:

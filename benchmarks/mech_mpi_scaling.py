@@ -211,9 +211,69 @@ def surface(args) -> None:
         q.pop("owned_particles")
         comp = q.pop("computed_tets")
         gh = q.pop("ghosts")
+        nb = q.pop("neighbours")
         q.update(seconds=time.perf_counter() - w0, tets_per_part=mesh.tets.n / n,
-                 ghosts_mean=sum(gh) / n, ghosts_max=max(gh), computed_max=max(comp))
+                 ghosts_mean=sum(gh) / n, ghosts_max=max(gh), computed_max=max(comp),
+                 computed_mean=sum(comp) / n, neighbours_mean=sum(nb) / n,
+                 neighbours_max=max(nb))
         print("RESULT " + json.dumps(q), flush=True)
+
+
+def model(args) -> None:
+    """The scaling model of docs/scaling.md, fitted to the --surface lines in ``args.model``.
+
+    T(P) = t_f 12 n (1 + rho(n)) imb + t_o + max(0, m a + 48 g(n) / beta - t_f 12 n_int)
+    with n = N_tets / P tets per rank, rho(n) = c_r n^-k_r redundant tets per owned tet,
+    g(n) = c_g n^k_g ghosts, m neighbours (messages), imb = max / mean computed tets,
+    n_int = n (1 - rho(n)) interior tets (the work that hides the exchange).
+    """
+    import numpy as np
+
+    rows = [json.loads(ln[7:]) for ln in Path(args.model).read_text().splitlines()
+            if ln.startswith("RESULT ")]
+    # imbalance (max / mean computed tets) interpolated in log n over every partition
+    n_all = np.array([r["tets_per_part"] for r in rows])[::-1]
+    imb_all = np.array([r["computed_max"] / r["computed_mean"] for r in rows])[::-1]
+    rows = [r for r in rows if r["n_parts"] >= 16]            # 3-D parts, not slabs
+    n = np.array([r["tets_per_part"] for r in rows])
+    rho = np.array([r["computed_mean"] / r["tets_per_part"] - 1.0 for r in rows])
+    g = np.array([r["ghosts_mean"] for r in rows])
+    kr, cr = np.polyfit(np.log(n), np.log(rho), 1)
+    kg, cg = np.polyfit(np.log(n), np.log(g), 1)
+    m = max(r["neighbours_mean"] for r in rows)
+    print(f"fit over {len(rows)} partitions ({n.min():.0f}..{n.max():.0f} tets per part): "
+          f"rho(n) = {np.exp(cr):.3g} n^{kr:.3f}, g(n) = {np.exp(cg):.3g} n^{kg:.3f}, "
+          f"imbalance {imb_all.min():.3f}..{imb_all.max():.3f}, neighbours {m:.1f}")
+    tf, to, a, beta = args.t_facet, args.t_step, args.latency, args.bandwidth
+
+    def step(n_t):
+        r = np.exp(cr) * n_t ** kr
+        imb = float(np.interp(np.log(n_t), np.log(n_all), imb_all))
+        comm = m * a + 48.0 * np.exp(cg) * n_t ** kg / beta
+        work = tf * 12.0 * n_t * (1.0 + r) * imb
+        hidden = tf * 12.0 * n_t * max(0.0, 1.0 - r)
+        return work + to + max(0.0, comm - hidden), work, comm, r
+
+    n_tets = args.facets / 12.0
+    t1 = tf * args.facets + to
+    print(f"strong scaling, {args.facets:.3g} facets; t_f = {tf * 1e9:.0f} ns, t_o = "
+          f"{to * 1e6:.0f} us, latency {a * 1e6:.2f} us, {beta / 1e9:.2f} GB/s per rank; "
+          f"T(1) = {t1 * 1e3:.1f} ms/step")
+    print("   P  tets/rank  rho   comm_us  T_ms   speedup  efficiency  h/1e5 steps")
+    for P in (1, 2, 8, 32, 128, 256, 512, 1024):
+        if P == 1:
+            T, c, r = t1, 0.0, 0.0
+        else:
+            T, _, c, r = step(n_tets / P)
+        print(f"{P:5d} {n_tets / P:9.0f} {r:5.2f} {c * 1e6:8.1f} {T * 1e3:7.3f} {t1 / T:8.1f} "
+              f"{t1 / T / P:10.2f} {T * 1e5 / 3600:8.2f}")
+    print("weak scaling (tets per rank fixed): efficiency T(1 rank) / T(P ranks)")
+    for n_t in (1000, 5000, 20000):
+        T, _, c, r = step(float(n_t))
+        t1w = tf * 12.0 * n_t + to
+        print(f"  {n_t:6d} tets/rank ({12 * n_t} facets): T = {T * 1e3:.3f} ms, rho {r:.2f}, "
+              f"comm {c * 1e6:.1f} us, efficiency {t1w / T:.2f} at any P >= 16 "
+              f"(1024 ranks: {1024 * 12 * n_t / 1e6:.0f} M facets)")
 
 
 def main() -> None:
@@ -228,6 +288,13 @@ def main() -> None:
     ap.add_argument("--surface", action="store_true")
     ap.add_argument("--parts", default="2,4,8,16,32,64")
     ap.add_argument("--d-min", type=float, default=0.006)
+    ap.add_argument("--model", default=None, help="fit docs/scaling.md's model to this "
+                    "--surface output and print the predictions")
+    ap.add_argument("--facets", type=float, default=5e6)
+    ap.add_argument("--t-facet", type=float, default=120e-9, help="compute per facet [s]")
+    ap.add_argument("--t-step", type=float, default=2e-4, help="fixed cost per step [s]")
+    ap.add_argument("--latency", type=float, default=1.5e-6, help="per message [s]")
+    ap.add_argument("--bandwidth", type=float, default=0.2e9, help="per rank [B/s]")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--serial", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--tmp", default="/tmp/mech_mpi_scaling")
@@ -240,6 +307,8 @@ def main() -> None:
         return serial(args)
     if args.surface:
         return surface(args)
+    if args.model:
+        return model(args)
     from mech_solver.parallel.cli import mpiexec_command
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))

@@ -18,7 +18,8 @@ Quality, as reported by :func:`partition_quality`:
   what the step time follows;
 * ``redundant_tets``: tets computed by more than one rank, as a fraction of
   all tets (the price of one halo exchange per step);
-* ``ghosts``: ghost particles per rank (48 bytes each per step).
+* ``ghosts``: ghost particles per rank (48 bytes each per step);
+* ``neighbours``: ranks each rank receives ghosts from (messages per step).
 """
 
 from __future__ import annotations
@@ -129,10 +130,12 @@ def partition_quality(parts: np.ndarray, tet_nodes: np.ndarray, facet_particles:
     owned_w = np.bincount(parts, weights=np.bincount(np.asarray(tet_nodes).reshape(-1),
                                                      minlength=parts.size),
                           minlength=n_parts)
-    ghosts = []
+    ghosts, neighbours = [], []
     for r in range(n_parts):
         nodes = np.unique(np.asarray(tet_nodes)[computes[:, r]])
-        ghosts.append(int(np.count_nonzero(parts[nodes] != r)))
+        owners = parts[nodes]
+        ghosts.append(int(np.count_nonzero(owners != r)))
+        neighbours.append(int(np.unique(owners[owners != r]).size))
     return {
         "n_parts": n_parts,
         "n_facets": int(facet_particles.shape[0]),
@@ -144,4 +147,5 @@ def partition_quality(parts: np.ndarray, tet_nodes: np.ndarray, facet_particles:
         "work_imbalance": float(work.max() / work.mean()),
         "redundant_tets": float(np.count_nonzero(computes.sum(axis=1) > 1) / tp.shape[0]),
         "ghosts": ghosts,
+        "neighbours": neighbours,
     }

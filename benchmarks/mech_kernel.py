@@ -28,12 +28,18 @@ States (the law's cost depends on the regime each facet is in):
 The prestrained lattice is released without supports, so it vibrates and more
 facets go inelastic during the timed steps: each row prints the share of facets
 off the law's elastic fast path at the start and at the end of the timing.
-The last printed line is one JSON object with all figures.
+Each figure times at least 30 steps (6e7 facet-updates; 2M facets: 30 steps,
+it was 9-10, too few for a figure that repeats) and is the best of ``--reps``
+repetitions from the same prestrain; every repetition's rate is printed, with
+the process CPU time over the wall time of the best one (below the thread
+count when the threads waited for a core: another job on the machine) and
+the load average. The last printed line is one JSON object with all figures.
 
 Usage (under the shared lock, it takes a few minutes)::
 
     flock /tmp/mldpm-heavy.lock python benchmarks/mech_kernel.py \
-        [--sizes 20000,200000,2000000] [--states elastic,fracturing,heavy] [--schemes chunks]
+        [--sizes 20000,200000,2000000] [--states elastic,fracturing,heavy] [--schemes chunks] \
+        [--steps N] [--reps R]
 """
 
 from __future__ import annotations
@@ -201,21 +207,35 @@ def reset(solver, stretch: float) -> None:
 
 
 def time_steps(solver, threads: int, steps: int, stretch: float, reps: int = 3) -> dict:
-    """Best of ``reps`` timings of ``steps`` steps from the prestrained state."""
+    """Best of ``reps`` timings of ``steps`` steps from the prestrained state.
+
+    Also keeps every repetition's rate (their spread says how repeatable the
+    figure is), the process CPU time of the best one (on a shared machine
+    ``threads x wall - cpu`` is the time the threads waited for a core) and
+    the 1-minute load average at the end.
+    """
     numba.set_num_threads(threads)
     dt = solver.dt
     best = np.inf
+    cpu = np.inf
+    nf = solver.mesh.facets.n
+    rates = []
     for _ in range(reps):
         reset(solver, stretch)
         solver.step(dt)                      # warm-up (compilation is cached)
         start = inelastic_fraction(solver)
         t_end = solver.state.t + steps * dt
+        c0 = time.process_time()
         t0 = time.perf_counter()
         solver.advance_to(t_end)             # as in a run: blocks of check_every steps
-        best = min(best, time.perf_counter() - t0)
-    nf = solver.mesh.facets.n
+        wall = time.perf_counter() - t0
+        rates.append(steps * nf / wall)
+        if wall < best:
+            best = wall
+            cpu = time.process_time() - c0
     return {"facets": nf, "particles": solver.mesh.particles.n, "threads": threads,
             "steps": steps, "seconds": best, "facet_updates_per_s": steps * nf / best,
+            "rates_per_rep": rates, "cpu_seconds": cpu, "load_average": os.getloadavg()[0],
             "steps_per_s": steps / best, "inelastic_fraction_start": start,
             "inelastic_fraction": inelastic_fraction(solver)}
 
@@ -230,7 +250,9 @@ def make_solver(mesh, scatter: str):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="20000,200000,2000000")
-    ap.add_argument("--steps", type=int, default=0, help="steps per timing (default by size)")
+    ap.add_argument("--steps", type=int, default=0,
+                    help="steps per timing (default: 6e7 facet-updates, at least 30 steps)")
+    ap.add_argument("--reps", type=int, default=3, help="repetitions per figure (best is kept)")
     ap.add_argument("--schemes", default="chunks")
     ap.add_argument("--states", default="elastic,fracturing,heavy")
     ap.add_argument("--no-terzaghi", action="store_true")
@@ -253,12 +275,14 @@ def main():
                  bandwidth_bound_updates_per_s=bw / bpf,
                  fraction_of_bound=r["facet_updates_per_s"] / (bw / bpf))
         results.append(r)
+        spread = "/".join(f"{x / 1e6:.1f}" for x in r["rates_per_rep"])
         print(f"{r.get('mesh', 'blocks'):9s} {r['facets']:>9d} facets  {scatter:6s} {state:10s} "
               f"{r['threads']} thr: {r['facet_updates_per_s'] / 1e6:7.2f} M facet-updates/s "
               f"{r['steps_per_s']:8.1f} steps/s ({r['steps']} steps, {r['seconds']:.2f} s; "
               f"{bpf:.0f} B/update, {100 * r['fraction_of_bound']:.0f}% of the triad bound; "
               f"{100 * r['inelastic_fraction_start']:.0f}% -> {100 * r['inelastic_fraction']:.0f}% "
-              f"facets inelastic)", flush=True)
+              f"facets inelastic; reps {spread}; cpu/wall {r['cpu_seconds'] / r['seconds']:.2f}; "
+              f"load {r['load_average']:.1f})", flush=True)
 
     if not a.no_terzaghi:
         from mesh_gen.build import build_mesh
@@ -269,19 +293,20 @@ def main():
             solver = make_solver(mesh, scatter)
             for state in states:
                 for threads in threads_all:
-                    r = time_steps(solver, threads, steps, STATES[state])
+                    r = time_steps(solver, threads, steps, STATES[state], a.reps)
                     r["mesh"] = "terzaghi"
                     r["terzaghi_100k_steps_s"] = 1e5 / r["steps_per_s"]
                     report(r, scatter, state)
     base = base_mesh(300) if sizes else None
     for size in sizes:
         mesh = replicate(base, max(1, round(size / base.facets.n)))
-        steps = a.steps or max(5, int(2e7 / mesh.facets.n))
+        steps = a.steps or max(30, int(6e7 / mesh.facets.n))
         for scatter in schemes:
             solver = make_solver(mesh, scatter)
             for state in states:
                 for threads in threads_all:
-                    report(time_steps(solver, threads, steps, STATES[state]), scatter, state)
+                    report(time_steps(solver, threads, steps, STATES[state], a.reps),
+                           scatter, state)
             del solver
     speedups = {}
     for r2 in results:

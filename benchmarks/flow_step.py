@@ -6,15 +6,21 @@ flow nodes, and for each linear solver (``direct``, ``cg-jacobi``,
 
 * ``assembly``  -- one residual + Jacobian assembly (numba element loop);
 * ``cracks``    -- crack volumes and cubic-law conductances of all elements;
-* ``setup``     -- factorization (direct) or preconditioner set-up (CG);
+* ``setup``     -- factorization (direct) or preconditioner set-up (CG; for
+  ``cg-amg`` a refresh of the hierarchy, a build with ``--amg-refresh off``);
 * ``solve``     -- one linear solve (to cg_rtol = 1e-10) of the first Newton
   system of a step whose Dirichlet values moved by 1 %;
 * ``step``      -- a whole backward-Euler step (``FlowSolver.substep``:
   Newton with assemblies, solves, commit, boundary fluxes) without changing
   openings, after a first step has set the solver up (the steady state of a
-  run), and ``step_cracked`` -- one whose crack openings change (a planar
-  crack across the middle widens every step), so the cubic-law conductances,
-  the crack storage and the factorization/preconditioner are redone.
+  run); ``step_crack_opens`` -- the step whose planar crack across the middle
+  opens (0 -> 2 um: a new set-up), and ``step_cracked`` -- best of the next
+  ``--repeat`` steps, the crack widening 2 um each (new cubic-law
+  conductances and crack storage; ``cg-amg`` refreshes its hierarchy, or
+  builds it from scratch with ``--amg-refresh off``: the before/after of
+  docs/linear-solvers.md); ``cracked_setups`` counts their set-ups.
+
+``--solvers`` may include ``petsc`` (flow_solver/petsc.py, needs petsc4py).
 
 The problem is the paper's Terzaghi flow (Table 1: kappa_0 = 1.97e-20 m^2,
 mu_f = 8.9e-4 Pa s, M_b = 6.1728e10 Pa, K_f = 2.15e9 Pa, b = 0), cells of
@@ -35,8 +41,8 @@ Terzaghi flow (b = 0, p = 1 MPa on left) for each solver, and the lattice's
 apparent permeability (steady flow between left and right over the continuum
 value; docs/flow-solver.md).
 
-Usage: python benchmarks/flow_step.py [--sizes 20,45,98] [--solvers direct,cg-jacobi,cg-amg]
-       [--ldpm-dmin 0.007]
+Usage: python benchmarks/flow_step.py [--sizes 20,45,98] [--solvers direct,cg-jacobi,cg-amg,petsc]
+       [--amg-refresh on,off] [--ldpm-dmin 0.007]
 """
 
 from __future__ import annotations

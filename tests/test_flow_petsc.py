@@ -1,13 +1,13 @@
 """The ``petsc`` linear backend gives the default backend's pressures, serial and on 2 ranks.
 
 The problem is the flow benchmark's (benchmarks/flow_step.py, through
-tests/flow_petsc_driver.py): the paper's Terzaghi flow on a 16^3-cell lattice,
+tests/flow_petsc_driver.py): the paper's Terzaghi flow on a 12^3-cell lattice,
 3 steps with closed cracks, then 3 whose mid-plane crack widens 2 um a step.
 Both backends stop CG at ``||A x - b|| <= max(1e-10 ||b||, Newton target/10)``
 and Newton at its own rtol (1e-8 of the residual scale), so the two pressure
 fields are two converged solutions of the same nonlinear system: they agree
 to 1e-7 of p* = 1 MPa (the tolerance of tests/test_flow_linear.py for the
-scipy backends; measured differences are printed).
+scipy backends; measured 1.5e-7 Pa serial, 1.3e-7 Pa on 2 ranks).
 
 The 2-rank run is ``mpiexec -n 2`` with the MPI that PETSc was built with (its
 ``MPIEXEC``), the matrix split by rows over the two ranks.
@@ -32,23 +32,27 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 DRIVER = os.path.join(HERE, "flow_petsc_driver.py")
 P_STAR = 1e6
 ATOL = 1e-7 * P_STAR
+#: cells per edge: 12^3 = 1728 tets, more than pyamg's coarse grid (500)
+N_CELLS = 12
 # petsc4py starts PETSc's MPI (OpenMPI here) when imported; the mechanics' tests
 # load mpi4py on another MPI (the mpich wheel) in this process, so everything
 # PETSc runs in child processes
 _CHECK = subprocess.run([sys.executable, "-c", "from flow_solver import petsc; "
                          "ok, why = petsc.available(); print(why)"],
                         capture_output=True, text=True, cwd=os.path.join(HERE, ".."))
-WHY = (_CHECK.stdout.strip() or _CHECK.stderr.strip()[-300:]) if _CHECK.returncode == 0 \
-    else f"checking petsc4py failed: {_CHECK.stderr.strip()[-300:]}"
+WHY = (_CHECK.stdout.strip() if _CHECK.returncode == 0
+       else f"checking petsc4py failed: {_CHECK.stderr.strip()[-300:]}")
 pytestmark = pytest.mark.skipif(bool(WHY), reason=WHY)
+# OpenMPI refuses root without the OMPI_ALLOW_* (harmless elsewhere); ranks spin while
+# waiting (OMPI_MCA_mpi_yield_when_idle=1 made the 2-rank run 2.6x slower here, load 15)
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-           # OpenMPI refuses root without these; harmless elsewhere
            OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
 
 
 def run_driver(tmp_path, launcher: list[str]) -> tuple[np.ndarray, str]:
     out = tmp_path / "p.npy"
-    cmd = launcher + [sys.executable, DRIVER, "--linear", "petsc", "--out", str(out)]
+    cmd = launcher + [sys.executable, DRIVER, "--linear", "petsc", "--n", str(N_CELLS),
+                      "--out", str(out)]
     r = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
     print(shlex.join(cmd), "\n", r.stdout[-2000:], r.stderr[-2000:])
     assert r.returncode == 0, r.stderr[-2000:]
@@ -60,7 +64,7 @@ def default_pressures():
     sys.path.insert(0, HERE)
     from flow_petsc_driver import run
 
-    p, stats = run("cg-amg")
+    p, stats = run("cg-amg", N_CELLS)
     print("cg-amg", stats)
     return p
 

@@ -456,3 +456,41 @@ def test_coupled_demo_on_two_ranks_equals_serial(tmp_path):
         print(f"coupled demo, 2 ranks vs serial: {fn}:{key} {rel:.2e}")
         assert rel < 1e-9, (key, rel)
     assert "[mech] coupled run done" in (par / "mech.log").read_text()
+
+
+@pytest.mark.parametrize("method", ["metis", "rcb"])
+def test_partition_and_layout_invariants(method):
+    """Both partitioners on the terzaghi column (244 particles) into 3 parts: balanced,
+    and every rank's layout holds what its owned particles need, with matching halos."""
+    from mech_solver.parallel.halo import LocalLayout, ghost_pairs
+    from mech_solver.parallel.partition import partition_particles, partition_quality
+    from mesh_gen.build import build_mesh
+
+    mesh = build_mesh(_case("terzaghi"))
+    tn, fp = mesh.tets.nodes, mesh.facets.particles
+    parts = partition_particles(mesh.particles.coords, tn, 3, method)
+    q = partition_quality(parts, tn, fp)
+    assert sorted(set(parts.tolist())) == [0, 1, 2]
+    assert q["owned_imbalance"] < 1.05 and q["work_imbalance"] < 1.15, q
+    assert 0.0 < q["edge_cut_fraction"] < 0.2 and 0.0 < q["redundant_tets"] < 0.4, q
+    pairs = ghost_pairs(parts, tn)
+    lay = [LocalLayout.build(parts, tn, fp, r, pairs) for r in range(3)]
+    for r, L in enumerate(lay):
+        assert np.array_equal(L.owned_g, np.flatnonzero(parts == r))
+        # every tet touching an owned particle is computed here, and only those
+        touches = np.isin(tn, L.owned_g).any(axis=1)
+        assert np.array_equal(np.sort(L.tets_g), np.flatnonzero(touches))
+        # the CSR lists exactly the facets of each owned particle
+        for p in (0, L.n_own // 2, L.n_own - 1):
+            ks = L.facets_g[L.csr_entries[L.csr_ptr[p]:L.csr_ptr[p + 1]] >> 1]
+            want = np.flatnonzero((fp == L.owned_g[p]).any(axis=1))
+            assert np.array_equal(np.sort(ks), want)
+        # ghosts: the nodes of the computed tets that r does not own
+        nodes = np.unique(tn[L.tets_g])
+        assert np.array_equal(L.ghost_g, nodes[parts[nodes] != r])
+        for s, ids in L.send.items():                 # what r sends is what s receives
+            got = lay[s].recv[r] - lay[s].n_own
+            assert np.array_equal(L.owned_g[ids], lay[s].ghost_g[got])
+    # each tet's record is kept by exactly one rank
+    kept = np.concatenate([L.tets_g[L.tet_owned] for L in lay])
+    assert np.array_equal(np.sort(kept), np.arange(mesh.tets.n))

@@ -86,8 +86,11 @@ def partition_particles(coords: np.ndarray, tet_nodes: np.ndarray, n_parts: int,
         raise ImportError("partition method 'metis' needs pymetis: pip install 'mldpm[mpi]' "
                           "or use method='rcb'") from exc
     opts = pymetis.Options(seed=seed)
-    _, parts = pymetis.part_graph(n_parts, xadj=xadj, adjncy=adjncy, vweights=vw,
-                                  eweights=ew, options=opts)
+    if hasattr(pymetis, "CSRAdjacency"):                  # pymetis >= 2025.2
+        graph = {"adjacency": pymetis.CSRAdjacency(xadj, adjncy)}
+    else:
+        graph = {"xadj": xadj, "adjncy": adjncy}
+    _, parts = pymetis.part_graph(n_parts, **graph, vweights=vw, eweights=ew, options=opts)
     parts = np.asarray(parts, dtype=np.int32)
     if np.unique(parts).size != n_parts:
         raise RuntimeError(f"METIS left a rank empty ({np.unique(parts).size} of {n_parts} "

@@ -169,12 +169,17 @@ class PetscCG(LinearSolver):
             "pc_hypre_boomeramg_relax_type_all": "symmetric-SOR/Jacobi",
             # a new matrix of the same pattern keeps the aggregates and interpolation
             "pc_gamg_reuse_interpolation": "true",
+            # GAMG's default Chebyshev/Jacobi smoothing made CG stop with an indefinite
+            # preconditioner (reason -8) on the flow benchmark; symmetric SOR does not
+            "mg_levels_ksp_type": "richardson",
+            "mg_levels_pc_type": "sor",
         }
         for key, value in ours.items():
             if not opts.hasName(key):  # an option the user gave wins
                 opts.setValue(key, value)
         ksp.setOperators(self._mat)
         ksp.setFromOptions()  # PETSC_OPTIONS="-flow_..."
+        self.pc_type = pc.getType()  # what runs, after the user's options
         self._ksp = ksp
 
     # ------------------------------------------------------------ interface

@@ -7,7 +7,8 @@ Both backends stop CG at ``||A x - b|| <= max(1e-10 ||b||, Newton target/10)``
 and Newton at its own rtol (1e-8 of the residual scale), so the two pressure
 fields are two converged solutions of the same nonlinear system: they agree
 to 1e-7 of p* = 1 MPa (the tolerance of tests/test_flow_linear.py for the
-scipy backends; measured 1.5e-7 Pa serial, 1.3e-7 Pa on 2 ranks).
+scipy backends; measured 1.5e-7 Pa serial, 1.3e-7 Pa on 2 ranks, 2.1e-8 Pa
+with GAMG in place of BoomerAMG).
 
 The 2-rank run is ``mpiexec -n 2`` with the MPI that PETSc was built with (its
 ``MPIEXEC``), the matrix split by rows over the two ranks.
@@ -49,11 +50,12 @@ ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
            OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
 
 
-def run_driver(tmp_path, launcher: list[str]) -> tuple[np.ndarray, str]:
+def run_driver(tmp_path, launcher: list[str], petsc_options: str = "") -> tuple[np.ndarray, str]:
     out = tmp_path / "p.npy"
     cmd = launcher + [sys.executable, DRIVER, "--linear", "petsc", "--n", str(N_CELLS),
                       "--out", str(out)]
-    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+    r = subprocess.run(cmd, env=dict(ENV, PETSC_OPTIONS=petsc_options), capture_output=True,
+                       text=True, timeout=600)
     print(shlex.join(cmd), "\n", r.stdout[-2000:], r.stderr[-2000:])
     assert r.returncode == 0, r.stderr[-2000:]
     return np.load(out), r.stdout
@@ -69,9 +71,11 @@ def default_pressures():
     return p
 
 
-def test_serial_same_pressures(default_pressures, tmp_path):
-    p, stdout = run_driver(tmp_path, [])
+@pytest.mark.parametrize("options", ["", "-flow_pc_type gamg"], ids=["default", "gamg"])
+def test_serial_same_pressures(default_pressures, tmp_path, options):
+    p, stdout = run_driver(tmp_path, [], options)
     assert "'ranks': 1" in stdout
+    assert ("'pc': 'gamg'" in stdout) == ("gamg" in options)
     diff = np.abs(p - default_pressures).max()
     print("petsc serial: max |p - p_cg-amg| =", diff, "Pa")
     np.testing.assert_allclose(p, default_pressures, rtol=0, atol=ATOL)

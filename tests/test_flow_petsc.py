@@ -13,8 +13,9 @@ with GAMG in place of BoomerAMG).
 The 2-rank run is ``mpiexec -n 2`` with the MPI that PETSc was built with (its
 ``MPIEXEC``), the matrix split by rows over the two ranks.
 
-These tests skip only where petsc4py cannot be imported (``.ci/install-petsc``
+The PETSc runs skip only where petsc4py cannot be imported (``.ci/install-petsc``
 installs it where the platform offers PETSc); the reason is the import error.
+Without petsc4py, ``linear = "petsc"`` stops with a message naming the fix.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ _CHECK = subprocess.run([sys.executable, "-c", "from flow_solver import petsc; "
                         capture_output=True, text=True, cwd=os.path.join(HERE, ".."))
 WHY = (_CHECK.stdout.strip() if _CHECK.returncode == 0
        else f"checking petsc4py failed: {_CHECK.stderr.strip()[-300:]}")
-pytestmark = pytest.mark.skipif(bool(WHY), reason=WHY)
+needs_petsc = pytest.mark.skipif(bool(WHY), reason=WHY)
 # OpenMPI refuses root without the OMPI_ALLOW_* (harmless elsewhere); ranks spin while
 # waiting (OMPI_MCA_mpi_yield_when_idle=1 made the 2-rank run 2.6x slower here, load 15)
 ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
@@ -71,6 +72,7 @@ def default_pressures():
     return p
 
 
+@needs_petsc
 @pytest.mark.parametrize("options", ["", "-flow_pc_type gamg"], ids=["default", "gamg"])
 def test_serial_same_pressures(default_pressures, tmp_path, options):
     p, stdout = run_driver(tmp_path, [], options)
@@ -81,6 +83,7 @@ def test_serial_same_pressures(default_pressures, tmp_path, options):
     np.testing.assert_allclose(p, default_pressures, rtol=0, atol=ATOL)
 
 
+@needs_petsc
 def test_two_ranks_same_pressures(default_pressures, tmp_path):
     launcher = subprocess.run(
         [sys.executable, "-c", "from flow_solver import petsc; print(*petsc.mpiexec())"],
@@ -99,3 +102,11 @@ def test_row_blocks_cover_the_matrix():
         assert blocks[0][0] == 0 and blocks[-1][1] == n
         assert all(a[1] == b[0] for a, b in zip(blocks[:-1], blocks[1:], strict=True))
         assert max(b - a for a, b in blocks) - min(b - a for a, b in blocks) <= 1
+
+
+def test_missing_petsc4py_names_the_fix(monkeypatch):
+    from flow_solver import linalg
+
+    monkeypatch.setitem(sys.modules, "petsc4py", None)  # import petsc4py -> ImportError
+    with pytest.raises(linalg.LinearSolveError, match="install-petsc.*cg-amg"):
+        linalg.make_solver("petsc", 1000)

@@ -56,9 +56,9 @@ CACHE: bool = True
 MECH_NJIT_PARALLEL = dict(parallel=MECH_PARALLEL, fastmath=MECH_FASTMATH, cache=CACHE)
 #: mechanics kernels without one (particle passes, constraints, inlined helpers)
 MECH_NJIT_SERIAL = dict(parallel=False, fastmath=MECH_FASTMATH, cache=CACHE)
-#: every function of the facet law (IEEE arithmetic, no Python error checks)
+#: the facet law's kernels (IEEE arithmetic, no Python error checks)
 LAW_NJIT = dict(cache=CACHE, error_model="numpy", nogil=True)
-#: the law's per-facet entry, inlined into the facet loops (numba IR inlining)
+#: every function of the facet law: the same, inlined into the facet loops (numba IR)
 LAW_NJIT_INLINE = dict(LAW_NJIT, inline="always")
 #: the law over flat arrays with prange (``mech_solver.law.update_facets``)
 LAW_NJIT_PARALLEL = dict(LAW_NJIT, parallel=MECH_PARALLEL)
@@ -69,8 +69,8 @@ FLOW_NJIT = dict(fastmath=FLOW_FASTMATH, cache=CACHE)
 def refresh_stale_caches(package_dir: str | Path) -> bool:
     """Drop a package's cached kernels when any of its sources changed; True if dropped.
 
-    The sha256 of every ``*.py`` below ``package_dir`` (path and bytes, sorted)
-    is kept in ``package_dir/__pycache__/sources.sha256``. When it differs, the
+    The sha256 of every ``*.py`` below ``package_dir`` (path and bytes, sorted),
+    of this module and of the flags in force (``MLDPM_*`` switches) is kept in ``package_dir/__pycache__/sources.sha256``. When it differs, the
     cache index files (``*.nbi``) of every ``__pycache__`` below ``package_dir``
     -- the top folder and every subpackage -- are removed, so numba recompiles
     each kernel once and cannot run one that inlined an old version of a
@@ -87,6 +87,9 @@ def refresh_stale_caches(package_dir: str | Path) -> bool:
         h.update(str(p.relative_to(here)).encode())
         h.update(b"\0")
         h.update(p.read_bytes())
+    # this module and the flags in force (the environment switches) count too
+    h.update(Path(__file__).read_bytes())
+    h.update(repr((MECH_NJIT_PARALLEL, MECH_NJIT_SERIAL, LAW_NJIT, FLOW_NJIT)).encode())
     digest = h.hexdigest()
     stamp = here / "__pycache__" / "sources.sha256"
     try:

@@ -138,7 +138,8 @@ class Schedule:
             Naming the file, the key and the fix.
         """
         sec = case.section("coupling")
-        t_sim = sec.get_float("t_sim", min_exclusive=0.0, typical=(1e-9, 1e9), unit="s")
+        # no plausible range: a flow-only steady run takes one step of t_sim = 1e15 s (k_time = 1)
+        t_sim = sec.get_float("t_sim", min_exclusive=0.0, unit="s")
         k_time = sec.get_float("k_time", 1.0, min_exclusive=0.0, typical=(1e-9, 1e14))
         scheme = sec.get_str("scheme", "jacobi", choices=SCHEMES)
         stabilization = sec.get_str("stabilization", "none", choices=STABILIZATIONS)

@@ -64,9 +64,8 @@ def test_impossible_value_refused_naming_its_key(old, new, key):
     # a x 1e6 unit slip (ms or mm read as s or m) on keys that had only the +-1e15 limit
     ("mass_damping = 8.0e4", "mass_damping = 8.0e10", "mass_damping"),
     ("rise_time = 5.0e-4", "rise_time = 5.0e4", "rise_time"),
-    ("t_sim = 2.5e-3", "t_sim = 2.5e9", "t_sim"),
     ("k_time = 400.0", "k_time = 4.0e14", "k_time"),
-], ids=["mass_damping", "rise_time", "t_sim", "k_time"])
+], ids=["mass_damping", "rise_time", "k_time"])
 def test_unit_slip_refused_naming_its_key(old, new, key):
     _refused(_edit(old, new), key, "plausible range")
 

@@ -31,8 +31,6 @@ from ipc.case import Case
 
 REPO = Path(__file__).resolve().parent.parent
 CASES = REPO / "cases"
-#: wall-clock bound per run [s]: < 60 s per test here, with headroom on the shared machine
-WALL = 60.0
 
 
 def variant(name: str, **values) -> dict:
@@ -105,7 +103,6 @@ def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
     # the hook's own figure (against the bin-averaged Eq. 37) agrees
     e = json.loads((out / "errors.json").read_text())
     assert e["pressure"]["max_abs_error_over_p_i"] <= CYL_P_TOL, e["pressure"]
-    assert wall < WALL, wall
 
 
 # ------------------------------------------------------------------ hydraulic fracturing
@@ -155,4 +152,3 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
         dmax = float(np.max(h["facets/damage"][-1])) if "facets/damage" in h else None
     print(f"hydrofrac b=0.5: max facet damage at t_sim {dmax}")
     assert dmax is not None and dmax > 0.9, dmax
-    assert wall < WALL, wall

@@ -25,9 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from coupler_cli.calibrate import affine_constants, fit_elastic, lattice, measure  # noqa: E402
 from coupler_cli.calibrate.cli import format_table  # noqa: E402
-from ipc.case import Case  # noqa: E402
 from mech_solver.settings import read_settings  # noqa: E402
 from mesh_gen.cache import mesh_for_case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 
 def case_text(path: str, seed: int, ci: bool) -> str:

@@ -53,9 +53,9 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from coupler_cli import analytical as an  # noqa: E402
-from coupler_cli import tomlwrite  # noqa: E402
 from coupler_cli.cli import sweep_variants  # noqa: E402
-from ipc.case import Case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
+from mldpm_case import writer as tomlwrite  # noqa: E402
 
 #: [coupling] keys of each scheme entry
 SCHEMES = {
@@ -114,7 +114,7 @@ def _bore(data: dict) -> tuple[dict, dict]:
 
 def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
     """The transient b = 1, nu = 0.2 cylinder; (case data, timing info)."""
-    data = variant("hollow_cylinder", **{"mech.material.b": 1.0, "flow.material.b": 1.0,
+    data = variant("hollow_cylinder", **{"biot.b": 1.0, "flow.material.b": 1.0,
                                          "mech.material.alpha": an.alpha_from_poisson(0.2),
                                          "mesh.seed": a.seed})
     if MESHES[a.mesh]:
@@ -154,7 +154,7 @@ def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
 
 def hydrofrac_case(a, scheme: str) -> tuple[dict, dict]:
     """hydrofrac b (default 1), the shipped ramp rate stopped at ``--p-end``."""
-    data = variant("hydrofrac", **{"mech.material.b": a.b, "mesh.seed": a.seed})
+    data = variant("hydrofrac", **{"biot.b": a.b, "mesh.seed": a.seed})
     if MESHES[a.mesh]:
         data["mesh"]["aggregates"].update(d_min=MESHES[a.mesh][0], d_max=MESHES[a.mesh][1])
     ld, bc = _bore(data)

@@ -62,13 +62,16 @@ from flow_solver import linalg  # noqa: E402
 from flow_solver.assembly import StepInputs  # noqa: E402
 from flow_solver.solver import FlowSolver  # noqa: E402
 from flow_solver.synthetic import crack_plane_facets, structured_lattice  # noqa: E402
-from ipc.case import Case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 H = 0.01
 DT = 13_500.0
 CASE = """
 [coupling]
 t_sim = 1.0
+[biot]
+b = 0.0                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [flow]
 [flow.material]
 rho_f = 1000.0
@@ -76,16 +79,15 @@ mu_f = 8.9e-4
 K_f = 2.15e9
 kappa_0 = 1.97e-20
 M_b = 6.1728e10
-b = 0.0
 [flow.solver]
 linear = "{linear}"
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 value = 1.0e6
 [[flow.bc]]
 set = "right"
-type = "pressure"
+kind = "pressure"
 value = 0.0
 """
 
@@ -179,6 +181,9 @@ volume_fraction = 0.56
 [coupling]
 t_sim = {t_sim}
 n_sync = {n}
+[biot]
+b = 0.0                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [flow]
 conductance_area = "{area}"
 [flow.material]
@@ -187,12 +192,11 @@ mu_f = 8.9e-4
 K_f = {K_f}
 kappa_0 = 1.97e-20
 M_b = 6.1728e10
-b = 0.0
 [flow.solver]
 linear = "{linear}"
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 value = 1.0e6
 {extra}
 """
@@ -216,7 +220,7 @@ def ldpm(d_min: float, solvers: list[str], n_steps: int = 5, area: str = "projec
                                                       area=area)))
     out = {"d_min": d_min, "conductance_area": area, "tets": mesh.tets.n,
            "nodes": mesh.flow.n_nodes}
-    right = '[[flow.bc]]\nset = "right"\ntype = "pressure"\nvalue = 0.0\n'
+    right = '[[flow.bc]]\nset = "right"\nkind = "pressure"\nvalue = 0.0\n'
     s, sch = solver_for("auto", 1e15, 1, K_f="inf", extra=right)
     run_standalone(s, sch)
     out["kappa_app"] = s.boundary_fluxes()["right"] / (1.97e-20 / 8.9e-4 * 1e6 / 0.5 * 0.01)

@@ -59,12 +59,12 @@ import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 
-from ipc.case import Case  # noqa: E402
 from mech_solver.law import N_HISTORY  # noqa: E402
 from mech_solver.law.kernel import H_EN_MAX, H_EN_MIN, H_ET2_MAX  # noqa: E402
 from mech_solver.law.params import P_ALPHA, P_EPS_C0, P_EPS_LB2  # noqa: E402
 from mech_solver.solver import MechSolver  # noqa: E402
 from mesh_gen.tessellation import mesh_from_nodes  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 E0 = 4.648e10
 SIGMA_T = 4.648e6

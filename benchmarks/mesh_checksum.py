@@ -25,9 +25,9 @@ HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
 sys.path.insert(0, str(HERE.parent))
 
-from ipc.case import Case  # noqa: E402
 from mesh_gen.build import build_mesh  # noqa: E402
 from mesh_gen.io import GROUPS, dataset_checksum, read_mesh, write_mesh  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 MILLION = """
 [mesh]

@@ -25,8 +25,8 @@ HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
 sys.path.insert(0, str(HERE.parent))
 
-from ipc.case import Case  # noqa: E402
 from mesh_gen import build_mesh, decks  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 CASE = """
 [mesh]

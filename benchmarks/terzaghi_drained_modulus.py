@@ -27,12 +27,12 @@ from pathlib import Path
 sys.path[:] = [q for q in sys.path if Path(q or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from coupler_cli import tomlwrite  # noqa: E402
 from coupler_cli.analytical import terzaghi_settlement  # noqa: E402
 from coupler_cli.post.terzaghi import Setup, read_setup  # noqa: E402
-from ipc.case import Case  # noqa: E402
 from mech_solver.solver import MechSolver  # noqa: E402
 from mesh_gen.cache import mesh_for_case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
+from mldpm_case import writer as tomlwrite  # noqa: E402
 
 T_STATIC = 4.0e-3  # [s, mech time]: the load ramp (1 ms) + ~3 settling times of the damping
 

@@ -26,12 +26,12 @@ import copy  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from coupler_cli import tomlwrite  # noqa: E402
 from coupler_cli.analytical import PoroelasticConstants, bin_profile, terzaghi_pressure  # noqa: E402
 from flow_solver.solver import FlowSolver  # noqa: E402
-from ipc.case import Case  # noqa: E402
 from ipc.schedule import Schedule  # noqa: E402
 from mesh_gen.cache import mesh_for_case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
+from mldpm_case import writer as tomlwrite  # noqa: E402
 
 P_STAR, T_RAMP = 1.0e6, 17280.0
 

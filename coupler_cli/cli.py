@@ -34,7 +34,6 @@ import ctypes
 import difflib
 import fcntl
 import importlib
-import itertools
 import json
 import os
 import signal
@@ -50,7 +49,6 @@ from pathlib import Path
 import click
 
 from ipc import progress as _progress
-from ipc.case import Case, CaseError
 from ipc.channel import make_fifo_dir, remove_fifo_dir
 from ipc.errors import (
     EXIT_CASE,
@@ -66,11 +64,12 @@ from ipc.errors import (
 from ipc.schedule import Schedule
 from ipc.version import git_commit, package_version
 from mesh_gen.io import make_dirs
+from mldpm_case import ORDER, Case, CaseConfig, CaseError, read_config, read_sweep, registered
+from mldpm_case import writer as tomlwrite
+from mldpm_case.config import read_common
 
 from . import post as _post
-from . import tomlwrite
 
-MODES = ("two-way", "mech", "flow")
 ROLES = ("mech", "flow")
 DEFAULT_MODULES = {"mech": "mech_solver", "flow": "flow_solver"}
 #: seconds a child gets to end after SIGINT/SIGTERM before SIGKILL
@@ -92,7 +91,8 @@ def _say(msg: str) -> None:
 class Plan:
     """Everything decided before launching."""
 
-    case: Case
+    #: the case, read and checked (the typed configuration)
+    case: CaseConfig
     mode: str
     schedule: Schedule
     modules: dict
@@ -100,76 +100,55 @@ class Plan:
     notes: list = field(default_factory=list)
 
 
-def read_case_section(case: Case) -> tuple[str, str]:
+def read_case_section(case: Case | CaseConfig) -> tuple[str, str]:
     """``[case]``: name and mode."""
-    sec = case.section("case", required=False)
-    name = sec.get_str("name", Path(case.path).stem if case.path != "<string>" else "case")
-    # the default results folder is results/<name>: one plain folder name, never a path
-    if name in ("", ".", "..") or any(c in name for c in "/\\") or \
-            any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise sec.error("name", f"must be a plain folder name (no '/', '..', control "
-                        f"characters), got {name!r}; use --out for another place")
-    sec.get_str("description", "")
-    mode = sec.get_str("mode", "two-way", choices=MODES)
-    sec.reject_unknown()
-    return name, mode
+    common = case if isinstance(case, CaseConfig) else read_common(case)
+    if isinstance(common, CaseConfig):
+        return common.name, common.mode
+    return common["name"], common["mode"]
 
 
-def _validator(module_name: str):
-    """The package's ``validate_case(case)``, or None if it has none."""
-    mod = importlib.import_module(module_name)
-    fn = getattr(mod, "validate_case", None)
-    if fn is None:
-        try:
-            sub = importlib.import_module(module_name + ".case")
-            fn = getattr(sub, "validate_case", None)
-        except ImportError:
-            fn = None
-    return fn
+def _launch_module(name: str) -> None:
+    """Import a non-default solver module named on the command line (a test double), so
+    that the section reader it registers, if any, takes part in the validation."""
+    if name not in DEFAULT_MODULES.values():
+        importlib.import_module(name)
 
 
-def validate(case: Case, modules: dict) -> Plan:
-    """Validate every section of the case; raise CaseError before any work."""
-    name, mode = read_case_section(case)
-    schedule = Schedule.from_case(case)
-    notes = []
-    if case.has("sweep"):
-        sweep_variants(case)  # checks the keys exist
-    # mesh
-    if case.has("mesh"):
-        fn = None
-        for modname, attr in (("mesh_gen", "validate_case"), ("mesh_gen.params", "read_mesh_params")):
-            try:
-                fn = getattr(importlib.import_module(modname), attr, None)
-            except ImportError:
-                fn = None
-            if fn is not None:
-                break
-        if fn is None:
-            notes.append("mesh_gen has no validate_case: [mesh] checked only when the mesh is built")
-        else:
-            fn(case)
+def validate(case: Case | CaseConfig, modules: dict) -> Plan:
+    """Validate every section of the case; raise CaseError before any work.
+
+    Each section is read by the reader its package registered (imported above:
+    ``mesh_gen.params``, ``mech_solver.settings``, ``flow_solver.case``,
+    ``ipc.schedule``, ``coupler_cli.post``); a role launched with another module
+    (``--mech-module``) leaves its section to that module."""
+    # the section readers register themselves on import (plain imports, no probing)
+    import flow_solver.case  # noqa: F401
+    import mech_solver.settings  # noqa: F401
+    import mesh_gen.params  # noqa: F401
+
+    doc = case if isinstance(case, Case) else Case.from_text(case.text, case.path)
+    common = read_common(doc)
+    mode = common["mode"]
     roles = ROLES if mode == "two-way" else (mode,)
-    if not case.has("mesh") and any(modules[r] == DEFAULT_MODULES[r] for r in roles):
-        raise CaseError(f"{case.path}: missing section [mesh]; the solvers need a mesh: add "
-                        "[mesh] (geometry = ... or deck = ...; see docs/case-mesh.md)")
     for role in ROLES:
-        if role not in roles and not case.has(role):
-            continue
-        fn = _validator(modules[role])
-        if fn is None:
-            notes.append(f"{modules[role]} has no validate_case: [{role}] not validated before start")
-        else:
-            fn(case)
-    _post.validate(case)  # after the sections it reads were checked by their owners
-    if mode == "two-way" and case.has("mech.material.b") and case.has("flow.material.b"):
-        bm, bf = case.data["mech"]["material"]["b"], case.data["flow"]["material"]["b"]
-        if bm != bf:
-            raise CaseError(
-                f"{case.path}: the Biot coefficient differs: [mech.material] b = {bm} but "
-                f"[flow.material] b = {bf}; a coupled run needs one value"
-            )
-    return Plan(case, mode, schedule, modules, name, notes)
+        _launch_module(modules[role])
+    ours = [r for r in ROLES if modules[r] == DEFAULT_MODULES[r] and
+            (r in roles or doc.has(r))]
+    sections = ("coupling", "sweep", "mesh", *ours, "post",
+                *(n for n in registered() if n not in ORDER))
+    if not doc.has("mesh") and any(modules[r] == DEFAULT_MODULES[r] for r in roles):
+        raise CaseError(f"{doc.path}: missing section [mesh]; the solvers need a mesh: add "
+                        "[mesh] (geometry = ... or deck = ...; see docs/case-mesh.md)")
+    for role in ours:
+        if role in roles and not doc.has(role):
+            raise CaseError(f"{doc.path}: missing section [{role}]; add it (see "
+                            "docs/case-format.md)")
+    cfg = read_config(doc, sections)
+    if cfg.coupling is None:
+        raise CaseError(f"{doc.path}: missing section [coupling]; add it (see "
+                        "docs/case-format.md)")
+    return Plan(cfg, mode, cfg.coupling, modules, cfg.name, [])
 
 
 #: measured on the shipped prisms: tets per node (4.8), facets per tet (12), the explicit
@@ -188,14 +167,13 @@ def check_plan(plan: Plan) -> list[str]:
         MeshParams,
         estimated_nodes,
         machine_memory,
-        read_mesh_params,
     )
 
     case, sched = plan.case, plan.schedule
     lines = [f"case {plan.name!r}: {plan.mode}; {sched.describe()}"]
     if not case.has("mesh"):
         return lines
-    params = read_mesh_params(case)
+    params = case.mesh
     if not isinstance(params, MeshParams):
         lines.append("mesh: from the deck (sizes as the deck's)")
         return lines
@@ -208,9 +186,7 @@ def check_plan(plan: Plan) -> list[str]:
                  f"{facets:.3g} facets; memory about {need / 1e9:.2g} GB of "
                  f"{have / 1e9:.3g} GB")
     if plan.mode in ("two-way", "mech") and case.has("mech"):
-        from mech_solver.settings import read_settings
-
-        ms = read_settings(case)
+        ms = case.mech
         mat = ms.material
         c_p = (mat.E0 * max(1.0, mat.k_d, mat.H_c0, mat.H_c1) / mat.rho_s) ** 0.5
         dt = ms.time.dt or (ms.time.safety_factor / 0.8) * _DT_PER_DMIN_OVER_CP * \
@@ -225,20 +201,13 @@ def check_plan(plan: Plan) -> list[str]:
 
 
 # ---------------------------------------------------------------------- mesh
-def _mesh(case: Case, out: Path) -> tuple[Path | None, str, dict]:
+def _mesh(case: CaseConfig, out: Path) -> tuple[Path | None, str, dict]:
     """(mesh path, mesh hash, counts); (None, "", {}) when the case has no [mesh]."""
     if not case.has("mesh"):
         return None, "", {}
-    try:
-        cache = importlib.import_module("mesh_gen.cache")
-        mesh, path = cache.mesh_for_case(case)
-    except ImportError:
-        # no cache yet: build into the output folder
-        from mesh_gen.build import build_mesh
-        from mesh_gen.io import write_mesh
+    from mesh_gen.cache import mesh_for_case
 
-        mesh = build_mesh(case)
-        path = write_mesh(mesh, out / "mesh.h5")
+    mesh, path = mesh_for_case(case)
     counts = dict(getattr(mesh, "counts", {}) or {})
     return Path(path), str(getattr(mesh, "fingerprint", "")), counts
 
@@ -562,7 +531,7 @@ class _Interrupt:
             signal.signal(s, h)
 
 
-def resume_point(case: Case, out: Path) -> int:
+def resume_point(case: CaseConfig, out: Path) -> int:
     """The sync point ``mldpm-run --resume`` restarts ``out`` from; CaseError if it cannot.
 
     The run folder's ``case.toml`` must be the case given now, line for line (a
@@ -575,7 +544,7 @@ def resume_point(case: Case, out: Path) -> int:
         raise CaseError(f"--resume {out}: no case.toml there, so it is not a run folder of "
                         "mldpm-run; give the folder the run wrote")
     old = old_file.read_text()
-    new = case.text or tomlwrite.dumps(case.data)
+    new = case.text
     if old != new:
         diff = [ln for ln in difflib.unified_diff(old.splitlines(), new.splitlines(),
                                                   "checkpointed", "now", n=0, lineterm="")
@@ -591,7 +560,7 @@ def resume_point(case: Case, out: Path) -> int:
     return k
 
 
-def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=(),
+def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, extra_pythonpath=(),
              display_stream=None, resume: bool = False) -> int:
     """Run one (already loaded) case into ``out``; return the exit code.
 
@@ -600,6 +569,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
     t0 = time.monotonic()
     try:
         plan = validate(case, modules)
+        case = plan.case
     except CaseError as exc:
         _say(f"error: {exc}")
         return EXIT_CASE
@@ -632,7 +602,7 @@ def run_case(case: Case, out: Path, modules: dict | None = None, extra_pythonpat
             summary["resumed_from"] = resume_from
             _say(f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
                  f"(t = {plan.schedule.time(resume_from):g} s)")
-        (out / "case.toml").write_text(case.text or tomlwrite.dumps(case.data))
+        (out / "case.toml").write_text(case.text)
         clean_stale_fifo_dirs()
         _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}")
         mesh_path, mesh_hash, counts = _mesh(case, out)
@@ -822,57 +792,12 @@ def _is_stopped(pid: int) -> bool:
 
 
 # ---------------------------------------------------------------------- sweep
-def _get_dotted(data: dict, dotted: str):
-    node = data
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise KeyError(dotted)
-        node = node[part]
-    return node
-
-
-def _set_dotted(data: dict, dotted: str, value) -> None:
-    parts = dotted.split(".")
-    node = data
-    for part in parts[:-1]:
-        node = node[part]
-    node[parts[-1]] = value
-
-
-def sweep_variants(case: Case) -> list[tuple[dict, dict]]:
-    """[(values, variant data)] of the case's ``[sweep]`` table."""
-    sec = case.section("sweep")
-    how = sec.data.get("mode", "product")
-    if how not in ("product", "zip"):
-        raise sec.error("mode", f"must be 'product' or 'zip', got {how!r}")
-    keys = [k for k in sec.data if k != "mode"]
-    if not keys:
-        raise CaseError(f"{case.path}: [sweep] lists no keys; add e.g. \"mech.material.b\" = [0, 0.5]")
-    lists = []
-    for k in keys:
-        v = sec.data[k]
-        if not isinstance(v, list) or not v:
-            raise sec.error(k, f"must be a non-empty list of values, got {v!r}")
-        try:
-            _get_dotted(case.data, k)
-        except KeyError:
-            raise sec.error(k, f"the case has no key {k!r}; a sweep varies existing keys "
-                               "(write its default value in the case first)") from None
-        lists.append(v)
-    if how == "zip":
-        if len({len(v) for v in lists}) != 1:
-            raise sec.error("mode", "'zip' needs lists of equal length")
-        combos = list(zip(*lists, strict=True))
-    else:
-        combos = list(itertools.product(*lists))
-    out = []
-    for combo in combos:
-        data = json.loads(json.dumps({k: v for k, v in case.data.items() if k != "sweep"}))
-        values = dict(zip(keys, combo, strict=True))
-        for k, v in values.items():
-            _set_dotted(data, k, v)
-        out.append((values, data))
-    return out
+def sweep_variants(case: Case | CaseConfig) -> list[tuple[dict, Case]]:
+    """[(values, variant document)] of the case's ``[sweep]`` table
+    (:func:`mldpm_case.read_sweep`)."""
+    doc = case if isinstance(case, Case) else Case.from_text(case.text, case.path)
+    return [(dict(v.values), Case.from_text(v.text, doc.path))
+            for v in read_sweep(doc).variants]
 
 
 def _variant_name(values: dict) -> str:
@@ -882,7 +807,7 @@ def _variant_name(values: dict) -> str:
 
 def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=()) -> int:
     try:
-        read_case_section(case)
+        read_common(case)
         variants = sweep_variants(case)
     except CaseError as exc:
         _say(f"error: {exc}")
@@ -890,15 +815,15 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
     out.mkdir(parents=True, exist_ok=True)
     # validate all variants before running any
     cases = []
-    for values, data in variants:
+    for values, variant in variants:
         sub = out / _variant_name(values)
         sub.mkdir(parents=True, exist_ok=True)
-        text = tomlwrite.dumps(data)
+        text = variant.text
         path = sub / "case.toml"
         path.write_text(text)
-        vcase = Case.from_text(text, str(path))
         try:
-            validate(vcase, {**DEFAULT_MODULES, **(modules or {})})
+            vcase = validate(Case.from_text(text, str(path)),
+                             {**DEFAULT_MODULES, **(modules or {})}).case
         except CaseError as exc:
             _say(f"error: variant {values}: {exc}")
             return EXIT_CASE
@@ -959,10 +884,10 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
         modules = {"mech": mech_module, "flow": flow_module}
         try:
             variants = sweep_variants(case) if sweep and case.has("sweep") else [({}, None)]
-            for values, data in variants:
+            for values, variant in variants:
                 vcase = case
-                if data is not None:
-                    vcase = Case.from_text(tomlwrite.dumps(data), case.path)
+                if variant is not None:
+                    vcase = variant
                     _say(f"variant {values}:")
                 for line in check_plan(validate(vcase, modules)):
                     _say(("  " if values else "") + line)
@@ -979,7 +904,7 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
         out = resume_dir
     if out is None:
         try:
-            name, _ = read_case_section(case)
+            name = read_common(case)["name"]
         except CaseError as exc:
             _say(f"error: {exc}")
             sys.exit(EXIT_CASE)

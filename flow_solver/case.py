@@ -4,7 +4,7 @@
 any step: materials (signs and plausible unit scales), time stepping, the
 linear/Newton solver, boundary conditions (known face sets, histories) and the
 prescribed mechanical inputs (file lengths). Errors are
-:class:`ipc.case.CaseError` naming the file, the key and the fix.
+:class:`mldpm_case.CaseError` naming the file, the key and the fix.
 
 Without a mesh, face-set names are checked against the sets the ``[mesh]``
 geometry makes (prism: left/right/front/back/bottom/top; cylinders:
@@ -23,7 +23,19 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case, CaseError, Section
+from mldpm_case import (
+    Case,
+    CaseConfig,
+    CaseError,
+    History,
+    Section,
+    as_config,
+    biot_of,
+    register_section,
+    registered,
+    require,
+)
+from mldpm_case.history import read_table, read_value_history
 
 from .linalg import BACKENDS, pyamg
 from .newton import NewtonSettings
@@ -35,7 +47,6 @@ GEOMETRY_SETS = {
     "cylinder": ("outer", "bottom", "top"),
 }
 BC_TYPES = ("pressure", "flux")
-HISTORIES = ("constant", "ramp", "table")
 INPUT_TYPES = ("zero", "constant", "table", "file")
 JACOBIANS = ("auto", "exact", "symmetric")
 CONDUCTANCE_AREAS = ("projected", "face", "orthogonal")
@@ -62,30 +73,6 @@ class Material:
     b: float
     #: reference pressure p_0 [Pa]
     p_0: float = 0.0
-
-
-@dataclass(frozen=True)
-class History:
-    """A scalar time history f(t_f) (constant, ramp, or piecewise-linear table)."""
-
-    kind: str
-    value: float = 0.0
-    start: float = 0.0
-    t_ramp: float = 0.0
-    times: tuple = ()
-    values: tuple = ()
-
-    def __call__(self, t: float) -> float:
-        if self.kind == "constant":
-            return self.value
-        if self.kind == "ramp":
-            s = 1.0 if self.t_ramp <= 0.0 else min(max(t / self.t_ramp, 0.0), 1.0)
-            return self.start + (self.value - self.start) * s
-        return float(np.interp(t, self.times, self.values))
-
-    @property
-    def is_constant(self) -> bool:
-        return self.kind == "constant"
 
 
 @dataclass(frozen=True)
@@ -145,87 +132,46 @@ def _float_or_inf(sec: Section, key: str, typical: tuple, unit: str) -> float:
     return sec.get_float(key, min_exclusive=0.0, typical=typical, unit=unit)
 
 
-def read_material(sec: Section) -> Material:
+def read_material(sec: Section, b: float) -> Material:
+    """``[flow.material]``; ``b`` is the case's ``[biot] b``."""
     m = Material(
         rho_f=sec.get_float("rho_f", min_exclusive=0.0, typical=(1.0, 1e5), unit="kg/m^3"),
         mu_f=sec.get_float("mu_f", min_exclusive=0.0, typical=(1e-7, 1e4), unit="Pa s"),
         K_f=_float_or_inf(sec, "K_f", (1e2, 1e13), "Pa"),
         kappa_0=sec.get_float("kappa_0", min=0.0, typical=(1e-26, 1e-5), unit="m^2"),
         M_b=_float_or_inf(sec, "M_b", (1e2, 1e14), "Pa"),
-        b=sec.get_float("b", min=0.0, max=1.0),
+        b=b,
         p_0=sec.get_float("p_0", 0.0, typical=PRESSURE_TYPICAL, unit="Pa"),
     )
     sec.reject_unknown()
     return m
 
 
-def _numbers(sec: Section, key: str, unit: str) -> tuple:
-    vals = sec.get_list(key)
-    if not vals:
-        raise sec.error(key, "must not be empty")
-    for v in vals:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise sec.error(key, f"entries must be finite numbers{' in ' + unit if unit else ''}, "
-                            f"got {v!r}")
-    return tuple(float(v) for v in vals)
-
-
-def _table(sec: Section, unit: str, typical: tuple | None, value_key: str = "values"
-           ) -> History:
-    """A piecewise-linear table ``times`` [s, flow time] -> ``values``, constant outside."""
-    times = _numbers(sec, "times", "s")
-    values = _numbers(sec, value_key, unit)
-    if len(times) != len(values):
-        raise sec.error(value_key, f"needs one entry per time ({len(times)}), got {len(values)}")
-    if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-        raise sec.error("times", "must increase strictly (flow time, s)")
-    if typical:
-        for v in values:
-            if v != 0.0 and not typical[0] <= abs(v) <= typical[1]:
-                raise sec.error(value_key, f"{v:g} {unit} is outside the plausible range "
-                                f"{typical[0]:g}..{typical[1]:g} {unit}; check the unit scale")
-    return History("table", times=times, values=values)
-
-
-def read_history(sec: Section, unit: str, typical: tuple | None, default_start: float = 0.0,
-                 value_key: str = "value") -> History:
-    """``history`` = constant (``value``) | ramp (``value``, ``t_ramp``, ``start``) | table."""
-    kind = sec.get_str("history", "constant", choices=HISTORIES)
-    if kind == "table":
-        return _table(sec, unit, typical)
-    value = sec.get_float(value_key, typical=typical, unit=unit)
-    if kind == "ramp":
-        t_ramp = sec.get_float("t_ramp", min_exclusive=0.0, typical=(1e-9, 1e13), unit="s")
-        start = sec.get_float("start", default_start, typical=typical, unit=unit)
-        return History("ramp", value=value, start=start, t_ramp=t_ramp)
-    return History("constant", value=value)
-
-
 def read_bcs(case: Case, p_init: float) -> tuple:
     bcs = []
     for sec in case.sections("flow.bc"):
         name = sec.get_str("set")
-        kind = sec.get_str("type", choices=BC_TYPES)
+        kind = sec.get_str("kind", choices=BC_TYPES)
         if kind == "pressure":
-            hist = read_history(sec, "Pa", PRESSURE_TYPICAL, default_start=p_init)
+            hist = read_value_history(sec, "Pa", PRESSURE_TYPICAL, default_start=p_init)
         else:
-            hist = read_history(sec, "m/s", FLUX_TYPICAL)
+            hist = read_value_history(sec, "m/s", FLUX_TYPICAL)
         sec.reject_unknown()
         bcs.append(BoundaryCondition(name, kind, hist, key=f"[{sec.name}] set"))
     return tuple(bcs)
 
 
 def read_prescribed(sec: Section, name: str, unit: str, typical: tuple) -> PrescribedField:
-    kind = sec.get_str("type", "zero", choices=INPUT_TYPES)
+    kind = sec.get_str("kind", "zero", choices=INPUT_TYPES)
     where = sec.get_path("where") if sec.has("where") else None
     key = f"[{sec.name}]"
     if kind == "zero":
         out = PrescribedField(name, "zero", key=key)
     elif kind == "constant":
-        hist = History("constant", value=sec.get_float("value", typical=typical, unit=unit))
+        hist = History.constant(sec.get_float("value", typical=typical, unit=unit))
         out = PrescribedField(name, kind, history=hist, where=where, key=key)
     elif kind == "table":
-        out = PrescribedField(name, kind, history=_table(sec, unit, typical), where=where,
+        out = PrescribedField(name, kind, history=read_table(sec, unit, typical), where=where,
                               key=key)
     else:
         path = sec.get_path("path")
@@ -238,7 +184,7 @@ def read_prescribed(sec: Section, name: str, unit: str, typical: tuple) -> Presc
             raise sec.error("dataset", "name the HDF5 dataset holding the field")
         scale = None
         if sec.has("times"):
-            scale = _table(sec, "", None, value_key="scale")
+            scale = read_table(sec, "", None, value_key="scale")
         out = PrescribedField(name, "file", history=scale, path=path, dataset=dataset,
                               where=where, key=key)
     sec.reject_unknown()
@@ -258,7 +204,7 @@ def load_array(path: Path, dataset: str = "") -> np.ndarray:
         return np.asarray(f[dataset])
 
 
-def check_prescribed_sizes(case: Case, pf: PrescribedField, n: int, what: str) -> None:
+def check_prescribed_sizes(case: CaseConfig, pf: PrescribedField, n: int, what: str) -> None:
     """File length checks against the mesh (``n`` facets or tets)."""
     if pf.kind == "file":
         try:
@@ -295,19 +241,21 @@ def _counts(mesh) -> tuple[int, int]:
     return mesh.n_facets, mesh.n_tets
 
 
-def validate_case(case: Case, mesh=None) -> FlowConfig:
-    """Read and check ``[flow]``; with ``mesh`` also set names and file lengths.
+def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
+    """Read and check ``[flow]`` without the mesh; ``geometry`` (the ``[mesh]``
+    geometry, if known) names the face sets the bcs may use.
 
     Raises
     ------
-    ipc.case.CaseError
+    mldpm_case.CaseError
         Naming the file, the key and the fix, before any step.
     """
     top = case.section("flow")
     variant = top.get_str("variant", "full", choices=("full", "averaged"))
     series = top.get_str("crack_series", "lengths", choices=tuple(SERIES_MODES))
     cond_area = top.get_str("conductance_area", "projected", choices=CONDUCTANCE_AREAS)
-    mat = read_material(top.subsection("material", required=True))
+    mat = read_material(top.subsection("material", required=True),
+                        biot_of(case, required_by="the flow solver (storage, Eq. 21)"))
     ini = top.subsection("initial")
     p_init = ini.get_float("p", mat.p_0, typical=PRESSURE_TYPICAL, unit="Pa")
     ini.reject_unknown()
@@ -348,26 +296,44 @@ def validate_case(case: Case, mesh=None) -> FlowConfig:
     msec.reject_unknown()
     top.reject_unknown(allowed_extra=("bc",))
 
-    # face sets
-    if mesh is not None:
-        known = tuple(mesh.face_sets)
-        where = "the mesh"
-    elif case.has("mesh.geometry"):
-        known = GEOMETRY_SETS.get(case.data["mesh"]["geometry"], ())
-        where = f"a {case.data['mesh']['geometry']} mesh"
-    else:
-        known, where = (), ""
-    if known:
-        for bc in bcs:
-            if bc.set not in known:
-                raise CaseError(f"{case.path}: {bc.key}: face set {bc.set!r} does not exist in "
-                                f"{where}; known sets: {', '.join(known)}")
-    if mesh is not None:
-        n_facets, n_tets = _counts(mesh)
-        check_prescribed_sizes(case, opening, n_facets, "facet")
-        check_prescribed_sizes(case, strain, n_tets, "tet")
+    known = GEOMETRY_SETS.get(geometry, ()) if geometry else ()
+    for bc in bcs:
+        if known and bc.set not in known:
+            raise CaseError(f"{case.path}: {bc.key}: face set {bc.set!r} does not exist in "
+                            f"a {geometry} mesh; known sets: {', '.join(known)}")
     return FlowConfig(material=mat, variant=variant, crack_series=series,
                       conductance_area=cond_area, p_init=p_init, dt=dt,
                       n_substeps=n_sub, linear=linear, jacobian=jacobian, cg_rtol=cg_rtol,
                       cg_max_iter=cg_max, newton=newton, bcs=bcs, opening=opening,
                       strain=strain)
+
+
+def _read_section(case: Case, sections) -> FlowConfig:
+    mesh = sections.get("mesh")
+    return read_flow(case, getattr(mesh, "geometry", None))
+
+
+register_section("flow", _read_section, "docs/case-flow.md")
+
+
+def validate_case(case: CaseConfig | Case, mesh=None) -> FlowConfig:
+    """``[flow]`` of ``case``; with ``mesh`` also its set names and file lengths.
+
+    Raises
+    ------
+    mldpm_case.CaseError
+        Naming the file, the key and the fix, before any step.
+    """
+    # a parsed document: with [mesh] known, its geometry names the face sets
+    cfg = as_config(case, ("mesh", "flow") if "mesh" in registered() else ("flow",))
+    flow: FlowConfig = require(cfg, "flow", "the flow solver")
+    if mesh is not None:
+        known = tuple(mesh.face_sets)
+        for bc in flow.bcs:
+            if bc.set not in known:
+                raise CaseError(f"{cfg.path}: {bc.key}: face set {bc.set!r} does not exist in "
+                                f"the mesh; known sets: {', '.join(known)}")
+        n_facets, n_tets = _counts(mesh)
+        check_prescribed_sizes(cfg, flow.opening, n_facets, "facet")
+        check_prescribed_sizes(cfg, flow.strain, n_tets, "tet")
+    return flow

@@ -18,8 +18,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import click  # noqa: E402
 
-from ipc.case import Case, CaseError  # noqa: E402
 from ipc.errors import EXIT_OK, exit_code_for  # noqa: E402
+from mldpm_case import CaseError  # noqa: E402
 
 
 def _say(msg: str) -> None:
@@ -29,16 +29,18 @@ def _say(msg: str) -> None:
 
 def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None,
         resume_from: int | None = None) -> int:
+    import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
     from ipc.runner import run_coupled, run_standalone
-    from ipc.schedule import Schedule
+    from mldpm_case import load, require
 
-    from .case import validate_case
     from .solver import FlowSolver
 
     try:
-        case = Case.load(case_file)
-        validate_case(case)
-        schedule = Schedule.from_case(case)
+        if not mesh_path:
+            import mesh_gen.params  # noqa: F401  (registers the [mesh] reader)
+        case = load(case_file, ("flow", "coupling") if mesh_path else ("mesh", "flow", "coupling"))
+        require(case, "flow", "mldpm-flow")
+        schedule = require(case, "coupling", "mldpm-flow")
         if mesh_path:
             from mesh_gen.io import MeshFileError, read_mesh
 

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case, CaseError
 from ipc.progress import Progress
 from ipc.schedule import Schedule
+from mldpm_case import Case, CaseConfig, CaseError, as_config, require
 
 from .assembly import CLOSED, DIRICHLET, FREE, VARIANTS, KernelParams, StepInputs
 from .case import FlowConfig, validate_case
@@ -73,10 +73,12 @@ class FlowSolver:
 
     role = "flow"
 
-    def __init__(self, case: Case, mesh, out_dir: str | Path | None, schedule: Schedule | None = None):
-        self.case = case
+    def __init__(self, case: CaseConfig | Case, mesh, out_dir: str | Path | None,
+                 schedule: Schedule | None = None):
+        self.case = case = as_config(case, ("flow", "coupling"))
         self.cfg: FlowConfig = validate_case(case, mesh)
-        self.schedule = schedule if schedule is not None else Schedule.from_case(case)
+        self.schedule = schedule if schedule is not None else \
+            require(case, "coupling", "the flow solver")
         if isinstance(mesh, FlowGeometry):
             self.geom = mesh
             self.fingerprint = "synthetic"

@@ -9,7 +9,7 @@ constant             code  meaning
 ===================  ====  ==============================================
 ``EXIT_OK``             0  the run completed
 ``EXIT_FAILED``         1  the solver itself failed (any other exception)
-``EXIT_CASE``           3  the case file is invalid (:class:`ipc.case.CaseError`)
+``EXIT_CASE``           3  the case file is invalid (:class:`mldpm_case.CaseError`)
 ``EXIT_HANDSHAKE``      4  init sync: the two sides disagree (mesh, counts, ...)
 ``EXIT_LOST_PEER``      5  the peer died (EOF / EPIPE on the FIFO)
 ``EXIT_PROTOCOL``       6  malformed / oversized frame, wrong version, wrong step
@@ -24,7 +24,7 @@ constant             code  meaning
 
 from __future__ import annotations
 
-from .case import CaseError
+from mldpm_case import CaseError
 
 EXIT_OK = 0
 EXIT_FAILED = 1

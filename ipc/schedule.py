@@ -17,8 +17,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mldpm_case import Case, CaseError, Section, register_section
+
 from .acceleration import ACCELERATIONS
-from .case import Case, CaseError, Section
 
 SCHEMES = ("jacobi", "gauss-seidel", "implicit")
 STABILIZATIONS = ("none", "fixed-stress")
@@ -314,3 +315,10 @@ def _merge_times(sync: np.ndarray, extra: np.ndarray, tol: float) -> np.ndarray:
 def schedule_error(case: Case, key: str, msg: str) -> CaseError:
     """A CaseError about ``[coupling] key`` (for callers that cross-check)."""
     return CaseError(f"{case.path}: [coupling] {key}: {msg}")
+
+
+def _read_section(case: Case, sections) -> Schedule:
+    return Schedule.from_case(case)
+
+
+register_section("coupling", _read_section, "docs/case-coupling.md")

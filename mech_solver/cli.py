@@ -36,16 +36,19 @@ def _log(msg: str) -> None:
 def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None,
         resume_from: int | None = None) -> dict:
     """The body of ``mldpm-mech`` (also callable from Python and tests)."""
-    from ipc.case import Case, CaseError
+    import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
     from ipc.progress import Progress
     from ipc.runner import run_coupled, run_standalone
-    from ipc.schedule import Schedule
+    from mldpm_case import CaseError, load, require
 
-    from .solver import MechSolver, validate_case
+    from .solver import MechSolver
 
-    case = Case.load(case_path)
-    validate_case(case)                          # keys and ranges before any mesh work
-    schedule = Schedule.from_case(case)
+    if not mesh_path:
+        import mesh_gen.params  # noqa: F401  (registers the [mesh] reader)
+    # keys and ranges of every section this process uses, before any mesh work
+    case = load(case_path, ("mech", "coupling") if mesh_path else ("mesh", "mech", "coupling"))
+    require(case, "mech", "mldpm-mech")
+    schedule = require(case, "coupling", "mldpm-mech")
     t0 = time.monotonic()
     if mesh_path:
         from mesh_gen.io import MeshFileError, read_mesh

@@ -3,7 +3,7 @@
 :func:`validate_case` reads every key of ``[mech]`` and its sub-tables, refuses
 unknown keys, and, given the mesh, checks set names against it and the time
 step against the stable limit -- all before any step runs. Every error is an
-:class:`ipc.case.CaseError` that names the file, the key and the fix.
+:class:`mldpm_case.CaseError` that names the file, the key and the fix.
 """
 
 from __future__ import annotations
@@ -13,7 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case, CaseError, Section
+from mldpm_case import (
+    Case,
+    CaseConfig,
+    CaseError,
+    History,
+    Section,
+    biot_of,
+    register_section,
+)
+from mldpm_case.history import read_multiplier
 
 from .law import MaterialParams
 
@@ -24,93 +33,7 @@ COMPONENT_GROUPS = {"u": ("ux", "uy", "uz"), "r": ("rx", "ry", "rz"),
                     "all": ("ux", "uy", "uz", "rx", "ry", "rz")}
 BC_KINDS = ("fixed", "displacement", "velocity")
 LOAD_KINDS = ("pressure", "traction", "body")
-HISTORIES = ("constant", "ramp", "table")
 SCATTERS = ("chunks", "csr")
-
-
-@dataclass(frozen=True)
-class History:
-    """A load multiplier h(t) [-], piecewise linear in mech time, constant beyond its ends."""
-
-    #: (n,) breakpoints [s], increasing
-    times: np.ndarray
-    #: (n,) multipliers at the breakpoints [-]
-    values: np.ndarray
-
-    @classmethod
-    def constant(cls) -> History:
-        return cls(np.array([0.0]), np.array([1.0]))
-
-    @classmethod
-    def ramp(cls, rise_time: float) -> History:
-        return cls(np.array([0.0, rise_time]), np.array([0.0, 1.0]))
-
-    def value(self, t: float) -> float:
-        """h(t) [-]."""
-        return float(np.interp(t, self.times, self.values))
-
-    def rate(self, t: float) -> float:
-        """dh/dt [1/s] of the segment containing t (right-continuous; 0 outside)."""
-        tt, vv = self.times, self.values
-        if tt.size < 2 or t < tt[0] or t >= tt[-1]:
-            return 0.0
-        k = int(np.searchsorted(tt, t, side="right")) - 1
-        return float((vv[k + 1] - vv[k]) / (tt[k + 1] - tt[k]))
-
-    def value_at(self, t: np.ndarray) -> np.ndarray:
-        """h at each of the times ``t`` [-]."""
-        return np.interp(t, self.times, self.values)
-
-    def rate_at(self, t: np.ndarray) -> np.ndarray:
-        """dh/dt at each of the times ``t`` (as :meth:`rate`) [1/s]."""
-        tt, vv = self.times, self.values
-        t = np.asarray(t, dtype=float)
-        if tt.size < 2:
-            return np.zeros_like(t)
-        k = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 2)
-        slope = np.diff(vv) / np.diff(tt)
-        return np.where((t >= tt[0]) & (t < tt[-1]), slope[k], 0.0)
-
-    def integral_at(self, t: np.ndarray) -> np.ndarray:
-        """int_0^t h(s) ds at each of the times ``t`` (as :meth:`integral`) [s]."""
-        t = np.asarray(t, dtype=float)
-        pts = np.concatenate([[0.0], self.times[self.times > 0.0]])
-        h = np.interp(pts, self.times, self.values)
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(pts))])
-        k = np.clip(np.searchsorted(pts, t, side="right") - 1, 0, pts.size - 1)
-        ht = np.interp(t, self.times, self.values)
-        return np.where(t > 0.0, cum[k] + 0.5 * (h[k] + ht) * (t - pts[k]), 0.0)
-
-    def integral(self, t: float) -> float:
-        """int_0^t h(s) ds [s] (exact for the piecewise-linear h)."""
-        if t <= 0.0:
-            return 0.0
-        pts = np.concatenate([[0.0], self.times[(self.times > 0.0) & (self.times < t)], [t]])
-        h = np.interp(pts, self.times, self.values)
-        return float(np.sum(0.5 * (h[1:] + h[:-1]) * np.diff(pts)))
-
-
-def read_history(sec: Section) -> History:
-    """``history`` ("constant" | "ramp" with ``rise_time`` | "table" with ``times``, ``values``)."""
-    kind = sec.get_str("history", "constant", choices=HISTORIES)
-    if kind == "constant":
-        return History.constant()
-    if kind == "ramp":
-        rise = sec.get_float("rise_time", min_exclusive=0.0, typical=(1e-9, 1e3), unit="s")
-        return History.ramp(rise)
-    times = sec.get_list("times")
-    values = sec.get_list("values")
-    if len(times) != len(values) or len(times) < 1:
-        raise sec.error("values", f"needs one value per entry of times ({len(times)}), "
-                                  f"got {len(values)}")
-    for key, lst in (("times", times), ("values", values)):
-        for v in lst:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise sec.error(key, f"entries must be numbers, got {v!r}")
-    t = np.asarray(times, dtype=float)
-    if np.any(t < 0.0) or np.any(np.diff(t) <= 0.0):
-        raise sec.error("times", f"must be >= 0 and strictly increasing [s], got {times}")
-    return History(t, np.asarray(values, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -240,7 +163,7 @@ def _read_bc(sec: Section, i: int) -> BCSpec:
     kind = sec.get_str("kind", "fixed", choices=BC_KINDS)
     if kind == "fixed":
         value, hist = 0.0, History.constant()
-        for k in ("value", "history", "rise_time", "times", "values"):
+        for k in ("value", "history", "rise_time", "start", "times", "values"):
             if sec.has(k):
                 raise sec.error(k, "a fixed bc takes no value or history; use kind = "
                                    "\"displacement\" or \"velocity\"")
@@ -248,7 +171,7 @@ def _read_bc(sec: Section, i: int) -> BCSpec:
         unit = "m or rad" if kind == "displacement" else "m/s or rad/s"
         value = sec.get_float("value", unit=unit,
                               typical=(1e-12, 10.0) if kind == "displacement" else (1e-12, 1e3))
-        hist = read_history(sec)
+        hist = read_multiplier(sec)
     name = sec.get_str("name", f"bc{i}_{set_name}")
     sec.reject_unknown()
     return BCSpec(name=name, set=set_name, components=comps, kind=kind, value=value, history=hist)
@@ -267,7 +190,7 @@ def _read_load(sec: Section, i: int) -> LoadSpec:
     else:
         set_name = sec.get_str("set", "")
         vector = _vector(sec, "vector", "N/m^3")
-    hist = read_history(sec)
+    hist = read_multiplier(sec)
     name = sec.get_str("name", f"load{i}_{kind}_{set_name or 'all'}")
     sec.reject_unknown()
     return LoadSpec(name=name, kind=kind, set=set_name, value=value, vector=vector, history=hist)
@@ -281,7 +204,7 @@ def _read_pressure(sec: Section) -> PressureSpec:
     file = sec.get_path("file") if has_f else None
     if file is not None and not file.is_file():
         raise sec.error("file", f"{file} not found")
-    hist = read_history(sec)
+    hist = read_multiplier(sec)
     sec.reject_unknown()
     return PressureSpec(value=value, file=file, history=hist)
 
@@ -291,7 +214,7 @@ def read_settings(case: Case) -> MechSettings:
     top = case.section("mech")
     mat_sec = top.subsection("material", required=True)
     try:
-        material = MaterialParams.from_section(mat_sec)
+        material = MaterialParams.from_section(mat_sec, b=biot_of(case) or 0.0)
     except ValueError as exc:
         if isinstance(exc, CaseError):
             raise
@@ -329,7 +252,14 @@ def read_settings(case: Case) -> MechSettings:
                         output=output, scatter=scatter)
 
 
-def check_against_mesh(case: Case, settings: MechSettings, mesh) -> None:
+def _read_section(case: Case, sections) -> MechSettings:
+    return read_settings(case)
+
+
+register_section("mech", _read_section, "docs/case-mech.md")
+
+
+def check_against_mesh(case: CaseConfig, settings: MechSettings, mesh) -> None:
     """Set names of bcs and loads exist in the mesh; a pressure file has one value per tet."""
     node_sets = sorted(mesh.node_sets)
     face_sets = sorted(mesh.face_sets)
@@ -359,7 +289,7 @@ def load_pressure_file(path: Path) -> np.ndarray:
     return np.loadtxt(path, dtype=float).ravel()
 
 
-def check_time_step(case: Case, settings: MechSettings, dt_stable: float) -> float:
+def check_time_step(case: CaseConfig, settings: MechSettings, dt_stable: float) -> float:
     """The step to use [s]: the user's if at most the stable limit (or forced), else refuse."""
     ts = settings.time
     if ts.dt is None:

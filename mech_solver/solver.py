@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case
 from ipc.version import git_commit, package_version
+from mldpm_case import Case, CaseConfig, as_config, require
 
 from . import integrator as it
 from .facet_forces import FacetSystem
@@ -43,11 +43,10 @@ from .settings import (
     check_against_mesh,
     check_time_step,
     load_pressure_file,
-    read_settings,
 )
 
 
-def validate_case(case: Case, mesh=None) -> MechSettings:
+def validate_case(case: CaseConfig | Case, mesh=None) -> MechSettings:
     """Validate ``[mech]`` fully before any step; return the settings.
 
     Without a mesh: keys, types, ranges, material. With a mesh also the set
@@ -56,10 +55,11 @@ def validate_case(case: Case, mesh=None) -> MechSettings:
 
     Raises
     ------
-    ipc.case.CaseError
+    mldpm_case.CaseError
         Naming the file, the key and the fix.
     """
-    settings = read_settings(case)
+    case = as_config(case, ("mech",))
+    settings = require(case, "mech", "the mechanics solver")
     if mesh is not None:
         check_against_mesh(case, settings, mesh)
         StableStep(mesh, settings).check(case)
@@ -84,7 +84,7 @@ class StableStep:
         self.dt_stable = critical_time_step(self.omega2, settings.time.mass_damping)
         self.settings = settings
 
-    def check(self, case: Case) -> float:
+    def check(self, case: CaseConfig) -> float:
         return check_time_step(case, self.settings, self.dt_stable)
 
 
@@ -97,7 +97,7 @@ class MechSolver:
 
     Parameters
     ----------
-    case : ipc.case.Case
+    case : mldpm_case.CaseConfig (a parsed :class:`mldpm_case.Case` is read into one)
     mesh : mesh_gen.mesh.Mesh
     out_dir : where ``mech.h5`` / ``mech.xdmf`` go (None: no files)
     schedule : ipc.schedule.Schedule, optional (read from ``[coupling]`` if absent)
@@ -106,16 +106,16 @@ class MechSolver:
 
     role = "mech"
 
-    def __init__(self, case: Case, mesh, out_dir: str | Path | None = None, schedule=None,
-                 progress=None):
-        self.case = case
-        self.mesh = mesh
-        self.settings = s = read_settings(case)
-        check_against_mesh(case, s, mesh)
-        if schedule is None and case.has("coupling"):
-            from ipc.schedule import Schedule
+    def __init__(self, case: CaseConfig | Case, mesh, out_dir: str | Path | None = None,
+                 schedule=None, progress=None):
+        import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
 
-            schedule = Schedule.from_case(case)
+        self.case = case = as_config(case, ("mech", "coupling"))
+        self.mesh = mesh
+        self.settings = s = require(case, "mech", "the mechanics solver")
+        check_against_mesh(case, s, mesh)
+        if schedule is None:
+            schedule = case.coupling
         self.schedule = schedule
         self.out_dir = Path(out_dir) if out_dir is not None else None
         self.progress = progress

@@ -23,12 +23,12 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import Delaunay
 
-from ipc.case import Case, CaseError
 from mesh_gen import sieve
 from mesh_gen.mesh import INDEX, Mesh
-from mesh_gen.params import GENERATOR_VERSION, DeckMeshParams, MeshParams, read_mesh_params
+from mesh_gen.params import GENERATOR_VERSION, DeckMeshParams, MeshParams
 from mesh_gen.placement import place_particles
 from mesh_gen.tessellation import mesh_from_nodes
+from mldpm_case import Case, CaseConfig, CaseError, as_config, require
 
 Progress = Callable[[str], None]
 
@@ -83,22 +83,23 @@ def peel_surface_slivers(coords: np.ndarray, tets: np.ndarray, node_sets: dict,
     return tets
 
 
-def build_mesh(case: Case, progress: Progress | None = None) -> Mesh:
+def build_mesh(case: CaseConfig | Case, progress: Progress | None = None) -> Mesh:
     """Generate the mesh described by the ``[mesh]`` section of ``case``.
 
     Parameters
     ----------
-    case : ipc.case.Case
+    case : mldpm_case.CaseConfig (or a parsed :class:`mldpm_case.Case`)
         A case whose ``[mesh]`` section is validated first (no work is done on bad input).
     progress : callable, optional
         Called with a short message before each step.
 
     Raises
     ------
-    ipc.case.CaseError
+    mldpm_case.CaseError
         For invalid input, and when the aggregates cannot be packed.
     """
-    params = read_mesh_params(case)
+    case = as_config(case, ("mesh",))
+    params = require(case, "mesh", "the mesh generator")
     if isinstance(params, DeckMeshParams):  # [mesh] deck = "...": import, do not generate
         from mesh_gen.decks import import_deck
 

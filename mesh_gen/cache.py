@@ -17,11 +17,11 @@ import os
 import sys
 from pathlib import Path
 
-from ipc.case import Case
 from mesh_gen.build import Progress, build_mesh_from_params
 from mesh_gen.io import MeshFileError, read_mesh, write_mesh
 from mesh_gen.mesh import Mesh
-from mesh_gen.params import DeckMeshParams, read_mesh_params
+from mesh_gen.params import DeckMeshParams
+from mldpm_case import Case, CaseConfig, as_config, require
 
 
 def default_cache_dir() -> Path:
@@ -34,7 +34,7 @@ def _same_params(a: dict, b: dict) -> bool:
     return json.dumps(a, sort_keys=True) == json.dumps(json.loads(json.dumps(b)), sort_keys=True)
 
 
-def mesh_for_case(case: Case, cache_dir: str | Path | None = None,
+def mesh_for_case(case: CaseConfig | Case, cache_dir: str | Path | None = None,
                   progress: Progress | None = None) -> tuple[Mesh, Path]:
     """The mesh of ``case``'s ``[mesh]`` section, from the cache or freshly built.
 
@@ -45,7 +45,8 @@ def mesh_for_case(case: Case, cache_dir: str | Path | None = None,
         read (other format version, a dataset that fails its checksum) or whose stored
         parameters differ is rebuilt and overwritten, with a note on stderr.
     """
-    params = read_mesh_params(case)  # validates before any work or any file
+    case = as_config(case, ("mesh",))  # validates before any work or any file
+    params = require(case, "mesh", "the mesh generator")
     folder = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
     path = folder / f"mesh-{params.digest()[:20]}.h5"
     if path.is_file():

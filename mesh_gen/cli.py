@@ -17,9 +17,9 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ipc.case import Case, CaseError
 from mesh_gen.io import MeshFileError, write_mesh
 from mesh_gen.mesh import Mesh
+from mldpm_case import Case, CaseError
 
 
 class _Progress:
@@ -98,11 +98,17 @@ def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | No
         if deck is not None:
             if case is not None:
                 raise click.UsageError("give either CASE or --from-deck, not both")
-            from mesh_gen.decks import import_deck  # only needed for decks
+            from mesh_gen import decks  # only needed for decks
 
             progress(f"importing deck {deck}")
-            mesh = import_deck(deck, case_out=case_out, tets=deck_tets)
+            deck_data = decks.read_deck(deck, tets=deck_tets) if case_out is not None else None
+            mesh = decks.import_deck(deck, tets=deck_tets, deck=deck_data)
             if case_out is not None:
+                from mesh_gen.params import decks_dir
+                from mldpm_case.deck import case_toml
+
+                case_out.write_text(case_toml(deck_data, mesh_path=str(deck),
+                                              decks_folder=decks_dir()))
                 progress(f"wrote {case_out}")
         else:
             if case is None:

@@ -1,4 +1,4 @@
-"""Import the paper's Abaqus M-LDPM decks (Yin et al. 2024) into our mesh and case.
+"""Import the paper's Abaqus M-LDPM decks (Yin et al. 2024) into our mesh.
 
 A deck is a family of files sharing one stem, as written by the M-LDPM mesh
 generation tool for Abaqus (lengths in mm, stresses in MPa, time in s, density
@@ -26,8 +26,9 @@ in tonne/mm^3):
 Every parser here raises :class:`DeckError` naming the file, the line and what
 was expected. :func:`read_deck` gathers the files of one deck into a
 :class:`Deck` in SI units; :func:`import_deck` builds our :class:`~mesh_gen.mesh.Mesh`
-from it through :func:`mesh_gen.tessellation.mesh_from_nodes` and optionally
-writes an editable case file. See ``docs/interop.md``.
+from it through :func:`mesh_gen.tessellation.mesh_from_nodes`; the deck's case file
+is written by :mod:`mldpm_case.deck` (the case package owns the schema). See
+``docs/interop.md``.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ MM2 = 1.0e-6  #: [m^2] per mm^2
 
 #: deck *PARAMETER name -> (our key, factor to SI, SI unit). Keys follow the
 #: symbols of the paper's Tables 1-3 and Cusatis et al. 2011 (Part I, Table 1);
-#: those in :data:`MECH_MATERIAL_KEYS` are the ``[mech.material]`` keys.
+#: those in :data:`mldpm_case.deck.MECH_MATERIAL_KEYS` are the ``[mech.material]`` keys.
 LDPM_PARAMETERS: dict[str, tuple[str, float, str]] = {
     "Density1": ("rho_s", TONNE_PER_MM3, "kg/m^3"),
     "ElasticModulus1": ("E0", MPA, "Pa"),
@@ -80,11 +81,6 @@ LDPM_PARAMETERS: dict[str, tuple[str, float, str]] = {
     "ImposedStressFlag": ("pore_pressure_coupling", 1.0, "flag"),
     "BiotCoefficient": ("b", 1.0, "-"),
 }
-
-#: the keys of LDPM_PARAMETERS that ``[mech.material]`` takes (the rest: comments)
-MECH_MATERIAL_KEYS = ("rho_s", "E0", "alpha", "sigma_t", "l_t", "r_st", "n_t", "sigma_c0",
-                      "H_c0", "H_c1", "kappa_c0", "kappa_c1", "kappa_c2", "mu_0", "mu_inf",
-                      "sigma_N0", "r_s", "k_t", "k_d", "beta", "b")
 
 #: the flow deck's *UEL PROPERTY values, in order (the FLM UEL's props 1-9)
 FLOW_PROPERTIES: tuple[tuple[str, float, str], ...] = (
@@ -1028,16 +1024,15 @@ def oriented_tets(coords: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return t
 
 
-def import_deck(path, case_out=None, params=None, tets: str | None = None):
-    """Build our mesh from an M-LDPM deck; optionally write its case file.
+def import_deck(path, params=None, tets: str | None = None, deck: Deck | None = None):
+    """Build our mesh from an M-LDPM deck (its case file: :mod:`mldpm_case.deck`).
 
     Parameters
     ----------
     path : str or Path
         the LDPM ``.inp`` of the deck; its companions are found by stem.
-    case_out : str or Path, optional
-        where to write an editable case TOML with the deck's material,
-        schedule and boundary values in SI (see :func:`case_toml`).
+    deck : Deck, optional
+        the deck already read by :func:`read_deck` (read from ``path`` if absent).
 
     Returns
     -------
@@ -1060,7 +1055,8 @@ def import_deck(path, case_out=None, params=None, tets: str | None = None):
                                 tets=tets or "deck")
     elif tets is not None and tets != params.tets:
         raise ValueError(f"tets={tets!r} contradicts params.tets={params.tets!r}")
-    deck = read_deck(path, tets=params.tets)
+    if deck is None:
+        deck = read_deck(path, tets=params.tets)
     tets = oriented_tets(deck.coords, deck.tets)
     meta = {
         "source": "abaqus-deck",
@@ -1077,198 +1073,7 @@ def import_deck(path, case_out=None, params=None, tets: str | None = None):
     }
     mesh = mesh_from_nodes(deck.coords, deck.diameter, tets=tets, node_sets=deck.node_sets,
                            metadata=meta)
-    if case_out is not None:
-        Path(case_out).write_text(case_toml(deck, mesh_path=str(path)))
     return mesh
-
-
-# ---------------------------------------------------------------------------
-# the case file
-
-
-_COMPONENTS = ("ux", "uy", "uz", "rx", "ry", "rz")
-
-
-def _sync(deck: Deck) -> tuple[dict, list[str]]:
-    """``[coupling]`` t_sim, k_time and the sync points from the deck, and notes."""
-    k_time = float(deck.material.get("k_time") or (deck.flow.properties["k_time"]
-                                                    if deck.flow else 1.0))
-    out: dict = {"t_sim": deck.t_sim, "k_time": k_time}
-    notes: list[str] = []
-    t = deck.exchange_times
-    if t is None:
-        notes.append("no exchange-times file: one coupling step; set n_sync")
-        return out, notes
-    t_m = t / k_time  # exchange times are flow time
-    n = len(t_m)
-    h = t_m[0]
-    if n > 1 and np.allclose(np.diff(t_m), h, rtol=1e-5, atol=0.0):
-        # equally spaced interior points of [0, span] (the decks write ~7 digits)
-        span = float(f"{t_m[-1] + (t_m[-1] - t_m[0]) / (n - 1):.7g}")
-        if deck.t_sim is None:
-            notes.append(f"the deck has no *Dynamic, Explicit step: t_sim = {span:g} s from the "
-                         "exchange file")
-        elif not math.isclose(span, deck.t_sim, rel_tol=1e-6):
-            notes.append(f"the exchange file spans {span:g} s (mech time; {span * k_time:g} s "
-                         f"of flow time), the *Dynamic, Explicit period is {deck.t_sim:g} s: "
-                         "t_sim follows the exchange file")
-        out["t_sim"] = float(span)
-        out["n_sync"] = n + 1
-        notes.append(f"{n} exchanges at equal steps of {h:.6g} s (mech time) = the deck's "
-                     f"{n} exchange times / k_time")
-    else:
-        if deck.t_sim is None:
-            out["t_sim"] = float(t_m[-1])
-        keep = t_m[t_m < out["t_sim"] * (1 + 1e-9)]
-        if len(keep) < n:
-            notes.append(f"{n - len(keep)} exchange times after the step period dropped")
-        out["sync_times"] = [float(x) for x in keep]
-    return out, notes
-
-
-def _bcs(deck: Deck) -> list[dict]:
-    by_set: dict[str, list[int]] = {}
-    for name, a, _e in deck.fixed_dofs:
-        by_set.setdefault(name, []).append(a)
-    return [{"set": name, "components": [_COMPONENTS[d - 1] for d in sorted(set(dofs))],
-             "kind": "fixed"} for name, dofs in by_set.items()]
-
-
-def case_dict(deck: Deck, mesh_path: str | None = None) -> dict:
-    """The deck's values as a case document (nested dicts, SI units).
-
-    ``[mesh] deck`` names the deck (relative to the decks folder when it lies
-    in it); ``[mech]`` takes the LDPM parameter block, the explicit step, the
-    ``*Boundary`` fixities (our frame and set names), the ``*Dsload`` pressure
-    on the skin's set with the ``*Amplitude`` as a table; ``[flow]`` (when the
-    deck has its ``-edgeEle.inp``) the ``*UEL PROPERTY`` values, the
-    ``*Heat Transfer`` increment and the pressure boundaries; ``[coupling]``
-    the time-scaling factor and the exchange times. Deck values we have no key
-    for are kept as comments.
-    """
-    from mesh_gen.params import decks_dir
-
-    p = Path(mesh_path or deck.path).resolve()
-    try:
-        rel = str(p.relative_to(decks_dir().resolve()))
-    except ValueError:
-        rel = str(p)
-    two_way = deck.flow is not None
-    mat = {k: float(deck.material[k]) for k in MECH_MATERIAL_KEYS if k in deck.material}
-    mat["elastic_only"] = bool(deck.material.get("elastic_only", 0.0))
-    others = {k: v for k, v in deck.material.items() if k not in mat and k != "k_time"}
-    mat["#"] = ["from the deck's *PARAMETER block, SI units"] + [
-        f"deck value without a key here: {k} = {v:g}" for k, v in others.items()]
-    b = float(deck.material.get("b", 0.0))
-    coupling, notes = _sync(deck)
-    doc: dict = {
-        "case": {"name": deck.stem, "mode": "two-way" if two_way else "mech",
-                 "description": f"imported from the M-LDPM deck {Path(deck.path).name} "
-                                "(Yin et al. 2024) by mldpm-mesh --from-deck; SI units",
-                 "#": [] if two_way else [
-                     f"no {deck.stem}-edgeEle.inp beside the deck: no [flow] values, so mode = "
-                     "\"mech\"; add [flow] for a coupled run"]},
-        "mesh": {"deck": rel} if deck.tets_source == "deck" else {
-            "deck": rel, "tets": "delaunay",
-            "#": "the deck has no tets: ours, from the Delaunay tetrahedralization of its "
-                 "_particles.dat"},
-        "mech": {
-            "material": mat,
-            "time": {"dt": deck.dt, "#": "the deck's *Dynamic, Explicit increment [s]; "
-                     "Abaqus bulk viscosity is not modelled"} if deck.dt else {
-                "#": "the deck has no *Dynamic, Explicit step: dt from our stable estimate"},
-        },
-        "coupling": dict(coupling, **{"#": notes}),
-    }
-    if deck.fixed_dofs:
-        doc["mech"]["bc"] = _bcs(deck)
-    else:
-        doc["mech"]["#"] = "the deck has no *Boundary: add [[mech.bc]] entries"
-    if deck.loaded_set is not None:
-        load = {"set": deck.loaded_set, "kind": "pressure", "value": deck.surface_pressure,
-                "#": "the deck's *Dsload on its S3R skin, applied to the face set directly "
-                     "(on the paper's decks the skin's triangles are the set's, so the nodal "
-                     "forces are the same; the skin's shell stiffness is not modelled: "
-                     "docs/interop.md)"}
-        if deck.amplitude is not None:
-            load.update(history="table", times=[float(x) for x in deck.amplitude[:, 0]],
-                        values=[float(x) for x in deck.amplitude[:, 1]])
-        doc["mech"]["load"] = [load]
-    if two_way:
-        f = deck.flow.properties
-        fm = {k: float(f[k]) for k in ("rho_f", "mu_f", "K_f", "kappa_0", "M_b", "p_0")}
-        fm["b"] = b
-        fm["#"] = ["from the flow deck's *UEL PROPERTY, SI units"]
-        if not math.isclose(f["b"], b):
-            fm["#"].append(f"the flow deck has b = {f['b']:g}; a coupled run needs one value: "
-                           f"b of the LDPM deck's BiotCoefficient ({b:g}) used")
-        doc["flow"] = {"material": fm}
-        if deck.flow.dt:
-            doc["flow"]["time"] = {"dt": float(deck.flow.dt),
-                                   "#": "the *Heat Transfer initial increment [s, flow time]"}
-        if deck.flow.pressure_bcs:
-            doc["flow"]["bc"] = [{"set": name, "type": "pressure", "value": float(v)}
-                                 for name, v in deck.flow.pressure_bcs]
-    return doc
-
-
-def case_toml(deck: Deck, mesh_path: str | None = None) -> str:
-    """The deck's values as an editable TOML case file (SI units)."""
-    return dumps_toml(case_dict(deck, mesh_path),
-                      header=f"# Case from the M-LDPM deck {deck.path}\n"
-                             "# Written by mldpm-mesh --from-deck; SI units; edit freely.")
-
-
-def dumps_toml(doc: dict, header: str = "") -> str:
-    """A minimal TOML writer for case documents: tables, arrays of tables,
-    numbers, strings, booleans and flat lists."""
-    out: list[str] = [header] if header else []
-
-    def val(v) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, np.integer)):
-            return str(int(v))
-        if isinstance(v, (float, np.floating)):
-            r = repr(float(f"{float(v):.15g}"))  # drop the unit conversion's last-bit noise
-            return r if ("." in r or "e" in r or "n" in r) else r + ".0"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, (list, tuple, np.ndarray)):
-            items = [val(x) for x in v]
-            if len(items) <= 8:
-                return "[" + ", ".join(items) + "]"
-            rows = [", ".join(items[i:i + 6]) for i in range(0, len(items), 6)]
-            return "[\n    " + ",\n    ".join(rows) + ",\n]"
-        raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-    def emit(table: dict, prefix: str) -> None:
-        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)
-                   and not (isinstance(v, list) and v and isinstance(v[0], dict))}
-        comments = table.get("#", None)
-        if prefix and (scalars or not any(isinstance(v, dict) for v in table.values())):
-            out.append(f"\n[{prefix}]")
-        if comments:
-            out.extend(f"# {c}" for c in (comments if isinstance(comments, list) else [comments]))
-        for k, v in scalars.items():
-            if k != "#":
-                out.append(f"{k} = {val(v)}")
-        for k, v in table.items():
-            if isinstance(v, dict):
-                emit(v, f"{prefix}.{k}" if prefix else k)
-        for k, v in table.items():
-            if isinstance(v, list) and v and isinstance(v[0], dict):
-                name = f"{prefix}.{k}" if prefix else k
-                for item in v:
-                    out.append(f"\n[[{name}]]")
-                    for kk, vv in item.items():
-                        if kk == "#":
-                            out.append(f"# {vv}")
-                        else:
-                            out.append(f"{kk} = {val(vv)}")
-
-    emit(doc, "")
-    return "\n".join(out).lstrip("\n") + "\n"
 
 
 # ---------------------------------------------------------------------------

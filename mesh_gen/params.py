@@ -1,6 +1,6 @@
 """The ``[mesh]`` section of a case file, validated (see docs/case-mesh.md).
 
-Every error names the file, the key and the fix (:class:`ipc.case.CaseError`) and is
+Every error names the file, the key and the fix (:class:`mldpm_case.CaseError`) and is
 raised before any work starts. Lengths are metres; a value outside its plausible
 range (e.g. ``d_max = 20``, millimetres written for metres) is refused as a
 unit-scale mistake.
@@ -14,10 +14,10 @@ import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from ipc.case import Case, CaseError
 from mesh_gen import sieve
 from mesh_gen.geometry import HollowCylinder, Prism
 from mesh_gen.mesh import MESH_FORMAT_VERSION
+from mldpm_case import Case, CaseError, register_section
 
 #: bump when a change of the generator changes the mesh made from the same case
 GENERATOR_VERSION = 1
@@ -291,6 +291,12 @@ def validate_case(case: Case) -> MeshParams | DeckMeshParams:
     """Check the ``[mesh]`` section before any work (alias of :func:`read_mesh_params`)."""
     return read_mesh_params(case)
 
+
+def _read_section(case: Case, sections) -> MeshParams | DeckMeshParams:
+    return read_mesh_params(case)
+
+
+register_section("mesh", _read_section, "docs/case-mesh.md")
 
 __all__ = ["MeshParams", "DeckMeshParams", "read_mesh_params", "validate_case", "decks_dir",
            "CaseError", "GEOMETRIES"]

@@ -26,9 +26,9 @@ from test_mech_solver import MESH as MESH_SEED_3  # the 6-12 mm prism
 from coupler_cli.calibrate import fit_elastic, measure
 from coupler_cli.calibrate.cli import main
 from coupler_cli.calibrate.fit import edit_material
-from ipc.case import Case
 from mech_solver.settings import read_settings
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 MESH = MESH_SEED_3.replace("seed = 3", "seed = {seed}")
 

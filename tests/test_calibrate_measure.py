@@ -48,21 +48,23 @@ from coupler_cli.calibrate.virtual import (
     surface_nodes,
     voigt_strain,
 )
-from ipc.case import Case
 from mech_solver.facet_forces import FacetSystem
 from mech_solver.kinematics import tet_shape_gradients
 from mech_solver.law import init_history
 from mech_solver.law.params import MaterialParams
 from mech_solver.solver import MechSolver
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 MATERIAL = """
+[biot]
+b = 0.8                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [mech.material]
 rho_s = 2400.0
 E0 = 3.0e10
 alpha = 0.3
 elastic_only = true
-b = 0.8
 """
 E0, ALPHA, B = 3.0e10, 0.3, 0.8
 

@@ -1,7 +1,7 @@
 """The shipped ``cases/hollow_cylinder.toml`` and ``cases/hydrofrac.toml`` run, reduced.
 
 The style rule "every shipped case runs": each case is loaded as shipped
-(``ipc.case.Case.load``), one variant of its ``[sweep]`` is taken
+(``mldpm_case.Case.load``), one variant of its ``[sweep]`` is taken
 (``coupler_cli.cli.sweep_variants``), only what makes it small is overridden
 (coarser aggregates through ``[mesh.aggregates]``, fewer outputs and coupling
 steps, a shorter ``t_sim`` where the physics allows), and the result is run
@@ -23,11 +23,11 @@ import h5py
 import numpy as np
 import pytest
 
-from coupler_cli import tomlwrite
 from coupler_cli.analytical import hollow_cylinder_pressure
 from coupler_cli.cli import sweep_variants
 from coupler_cli.post.results import read_profiles
-from ipc.case import Case
+from mldpm_case import Case
+from mldpm_case import writer as tomlwrite
 
 REPO = Path(__file__).resolve().parent.parent
 CASES = REPO / "cases"
@@ -35,9 +35,9 @@ CASES = REPO / "cases"
 
 def variant(name: str, **values) -> dict:
     """The data of the ``[sweep]`` variant of ``cases/<name>.toml`` with these values."""
-    for vals, data in sweep_variants(Case.load(CASES / f"{name}.toml")):
+    for vals, vcase in sweep_variants(Case.load(CASES / f"{name}.toml")):
         if all(vals[k] == v for k, v in values.items()):
-            return data
+            return vcase.data
     raise AssertionError(f"{name}: no sweep variant with {values}")
 
 
@@ -84,7 +84,7 @@ def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
     profile instead of the logarithmic one is 23.5 % off, a flow still in its
     transient or a bore load lost is off by tens of % up to 100 %.
     """
-    data = variant("hollow_cylinder", **{"mech.material.b": 0.5, "mesh.seed": 1,
+    data = variant("hollow_cylinder", **{"biot.b": 0.5, "mesh.seed": 1,
                                          "mech.material.alpha": 0.5454545454545454})
     data["mesh"]["aggregates"].update(d_min=CYL_D[0], d_max=CYL_D[1])
     data["coupling"].update(t_sim=1.0e-3, n_sync=10, n_output=2)
@@ -128,7 +128,7 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     12 MPa end of this ramp (measured on this mesh, seed 1), so a coupling that
     lost the crack pressurisation cannot pass.
     """
-    data = variant("hydrofrac", **{"mech.material.b": 0.5, "mesh.seed": 1})
+    data = variant("hydrofrac", **{"biot.b": 0.5, "mesh.seed": 1})
     assert data["case"]["mode"] == "two-way"
     f = HF_P_END / data["mech"]["load"][0]["value"]
     data["mesh"]["aggregates"].update(d_min=HF_D[0], d_max=HF_D[1])

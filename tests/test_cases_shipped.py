@@ -17,9 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from coupler_cli import tomlwrite
 from coupler_cli.cli import DEFAULT_MODULES, sweep_variants, validate
-from ipc.case import Case
+from mldpm_case import Case
 
 CASES = sorted((Path(__file__).resolve().parents[1] / "cases").glob("*.toml"))
 
@@ -44,6 +43,5 @@ def test_case_validates(path):
     if case.has("sweep"):
         variants = sweep_variants(case)
         assert variants, f"{path.name}: [sweep] gives no variant"
-        for values, data in variants:
-            vcase = Case.from_text(tomlwrite.dumps(data), f"{path}[{values}]")
+        for _values, vcase in variants:
             validate(vcase, DEFAULT_MODULES)

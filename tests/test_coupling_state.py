@@ -22,9 +22,9 @@ from reference.flow_reference import material_toml, prism_mesh_toml
 from test_mech_solver import COMPRESSION, MESH, _case
 
 from flow_solver.solver import FlowSolver
-from ipc.case import Case
 from mech_solver.solver import MechSolver
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 
 @pytest.fixture(scope="module")

@@ -22,10 +22,10 @@ import pytest
 from reference.paper_decks import paper_deck
 
 import mesh_gen
-from ipc.case import Case, CaseError
 from mesh_gen import decks, params
 from mesh_gen.build import build_mesh
 from mesh_gen.cache import mesh_for_case
+from mldpm_case import Case, CaseError
 
 TERZAGHI = decks.PAPER_DECKS["terzaghi"]
 

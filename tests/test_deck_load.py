@@ -38,11 +38,11 @@ import numpy as np
 import pytest
 from reference.paper_decks import paper_deck
 
-from ipc.case import Case
 from mech_solver.loads import load_basis
 from mech_solver.settings import History, LoadSpec
 from mech_solver.solver import MechSolver
 from mesh_gen import decks
+from mldpm_case import Case
 
 E0, ALPHA, T_STAR, L, AREA = 2.15e10, 0.3, 1.0e6, 0.5, 0.01
 
@@ -106,7 +106,7 @@ def _static_case(deck_path, platen: float | None) -> Case:
                   for s in ("left", "right", "front", "back", "top"))
     text = (f'[case]\nname = "deck_static"\nmode = "mech"\n[mesh]\ndeck = "{deck_path}"\n'
             f'[mech.material]\nrho_s = 2460.0\nE0 = {E0!r}\nalpha = {ALPHA!r}\n'
-            'elastic_only = true\nb = 0.0\n[mech.time]\nmass_damping = 1.6e4\n'
+            'elastic_only = true\n[mech.time]\nmass_damping = 1.6e4\n'
             '[[mech.bc]]\nname = "base"\nset = "bottom"\ncomponents = ["all"]\n' + bcs + load)
     return Case.from_text(text)
 

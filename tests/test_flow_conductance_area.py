@@ -29,8 +29,8 @@ from reference.flow_reference import TABLE1, material_toml, pressure_bcs, prism_
 from flow_solver.case import validate_case
 from flow_solver.geometry import ORTHOGONAL_FLOOR, circumcentres, orthogonal_lengths
 from flow_solver.synthetic import structured_lattice
-from ipc.case import Case, CaseError
 from mesh_gen.build import build_mesh
+from mldpm_case import Case, CaseError
 
 SIZE = (0.1, 0.1, 0.2)
 L = SIZE[2]

@@ -40,8 +40,8 @@ import numpy as np
 import pytest
 from reference.flow_reference import material_toml, prism_mesh_toml, run_flow
 
-from ipc.case import Case
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 MESH = prism_mesh_toml(size=(0.2, 0.1, 0.1), d_min=0.02)
 T = 4.0e5
@@ -67,16 +67,16 @@ n_substeps = 3
 linear = "{"cg-amg" if request.param.endswith("_cg") else "direct"}"
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 history = "ramp"
 value = {P_IN}
-t_ramp = {T / 2}
+rise_time = {T / 2}
 [[flow.bc]]
 set = "right"
-type = "pressure"
+kind = "pressure"
 value = 0.0
 [flow.mechanics.crack_opening_normal]
-type = "table"
+kind = "table"
 times = [0.0, {T / 4}, {T / 2}, {T}]
 values = [0.0, 0.0, {D_MAX if request.param == "grow_then_hold" else D_MAX / 3}, {D_MAX}]
 where = "{where}"
@@ -121,11 +121,11 @@ n_sync = 1
 [flow]
 {material_toml(b=1.0)}
 [flow.mechanics.volumetric_strain]
-type = "table"
+kind = "table"
 times = [0.0, 1.0]
 values = [0.0, {de}]
 [flow.mechanics.crack_opening_normal]
-type = "table"
+kind = "table"
 times = [0.0, 1.0]
 values = [0.0, {d}]
 where = "{where}"

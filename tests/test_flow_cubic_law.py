@@ -57,8 +57,8 @@ def runs(tmp_path_factory):
     opening[crack] = DELTA
     np.save(tmp / "opening.npy", opening)
     np.save(tmp / "crack.npy", crack)
-    by_file = run_flow(case_text(f'type = "file"\npath = "{tmp / "opening.npy"}"'), g)
-    by_where = run_flow(case_text(f'type = "constant"\nvalue = {DELTA}\n'
+    by_file = run_flow(case_text(f'kind = "file"\npath = "{tmp / "opening.npy"}"'), g)
+    by_where = run_flow(case_text(f'kind = "constant"\nvalue = {DELTA}\n'
                                   f'where = "{tmp / "crack.npy"}"'), g)
     return lat, by_file, by_where
 

@@ -28,8 +28,8 @@ import pytest
 from reference.flow_reference import TABLE1, material_toml, pressure_bcs, run_flow
 
 from coupler_cli.analytical import bin_profile, hollow_cylinder_pressure
-from ipc.case import Case
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 R_I, R_O, D, P_I = 0.1, 0.725, 0.1, 5.0e7
 MESH = f"""[mesh]

@@ -16,8 +16,8 @@ from reference.flow_reference import material_toml, prism_mesh_toml
 
 from flow_solver import FlowSolver, validate_case
 from flow_solver.synthetic import structured_lattice
-from ipc.case import Case, CaseError
 from ipc.errors import EXIT_CASE
+from mldpm_case import Case, CaseError
 
 BASE = """
 [coupling]
@@ -26,7 +26,7 @@ t_sim = 1.0
 {material}
 [[flow.bc]]
 set = "{set}"
-type = "pressure"
+kind = "pressure"
 value = 1.0e6
 {extra}
 """
@@ -80,13 +80,13 @@ def test_unknown_set_caught_without_mesh():
 def test_opening_file_of_wrong_length(geom, tmp_path):
     path = tmp_path / "opening.npy"
     np.save(path, np.zeros(geom.n_facets - 1))
-    extra = f'[flow.mechanics.crack_opening_normal]\ntype = "file"\npath = "{path}"\n'
+    extra = f'[flow.mechanics.crack_opening_normal]\nkind = "file"\npath = "{path}"\n'
     refuse(text(extra=extra), geom, tmp_path, "[flow.mechanics.crack_opening_normal] path",
            f"({geom.n_facets - 1},)", f"({geom.n_facets},)", "one value per facet")
 
 
 def test_strain_file_missing(geom, tmp_path):
-    extra = ('[flow.mechanics.volumetric_strain]\ntype = "file"\n'
+    extra = ('[flow.mechanics.volumetric_strain]\nkind = "file"\n'
              f'path = "{tmp_path / "nope.npy"}"\n')
     refuse(text(extra=extra), geom, tmp_path, "[flow.mechanics.volumetric_strain] path",
            "not found")
@@ -130,7 +130,7 @@ def test_cli_exits_3_before_any_step(mesh_file, tmp_path, capsys):
     np.save(path, np.zeros(mesh.facets.n + 5))
     case_file = tmp_path / "case.toml"
     case_file.write_text(mesh_text + text(
-        extra=f'[flow.mechanics.crack_opening_normal]\ntype = "file"\npath = "{path}"\n'))
+        extra=f'[flow.mechanics.crack_opening_normal]\nkind = "file"\npath = "{path}"\n'))
     out = tmp_path / "out"
     code = run(str(case_file), str(mesh_path), str(out), None)
     err = capsys.readouterr().err

@@ -22,7 +22,7 @@ from reference.flow_reference import material_toml
 
 from flow_solver import FlowSolver
 from flow_solver.synthetic import structured_lattice
-from ipc.case import Case
+from mldpm_case import Case
 
 CASE = """
 [coupling]
@@ -36,11 +36,11 @@ output_times = [0.0, 1.0, 2.0]
 n_substeps = 4
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 value = 1.0e6
 [[flow.bc]]
 set = "right"
-type = "flux"
+kind = "flux"
 value = 1e-9
 {extra}
 """
@@ -88,7 +88,7 @@ def test_received_fields_are_ramped_over_substeps():
 
 
 def test_prescribed_table_is_piecewise_linear():
-    extra = ('[flow.mechanics.volumetric_strain]\ntype = "table"\n'
+    extra = ('[flow.mechanics.volumetric_strain]\nkind = "table"\n'
              'times = [0.0, 1000.0, 2000.0]\nvalues = [0.0, 1e-4, 0.0]\n')
     g, solver = make(extra=extra)
     solver.initialize()

@@ -27,7 +27,7 @@ P_STAR = 1e6
 def case(linear: str, K_f: float, crack_where=None, delta_end: float = 0.0) -> str:
     cracks = ""
     if crack_where is not None:
-        cracks = (f'[flow.mechanics.crack_opening_normal]\ntype = "table"\n'
+        cracks = (f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
                   f'times = [0.0, 6e4]\nvalues = [1e-6, {delta_end}]\nwhere = "{crack_where}"\n')
     return f"""
 [coupling]

@@ -39,8 +39,8 @@ import pytest
 from reference.flow_reference import material_toml, prism_mesh_toml, run_flow
 
 from flow_solver.output import read_frames
-from ipc.case import Case
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 MESH = prism_mesh_toml(size=(0.2, 0.1, 0.1), d_min=0.02)
 Q_IN = 2e-9  # [m/s]
@@ -63,16 +63,16 @@ newton_rtol = {rtol}
 newton_ptol = {min(rtol, 1e-10)}
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 history = "ramp"
 value = 2.0e6
-t_ramp = {T_END / 2}
+rise_time = {T_END / 2}
 [[flow.bc]]
 set = "right"
-type = "flux"
+kind = "flux"
 value = {Q_IN}
 [flow.mechanics.volumetric_strain]
-type = "table"
+kind = "table"
 times = [0.0, {T_END}]
 values = [0.0, 2e-5]
 {cracks}
@@ -94,7 +94,7 @@ def crack_where(mesh, tmp_path_factory):
 def cracks_toml(cracked: bool, where) -> str:
     if not cracked:
         return ""
-    return (f'[flow.mechanics.crack_opening_normal]\ntype = "table"\n'
+    return (f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
             f'times = [0.0, {T_END}]\nvalues = [0.0, 3e-5]\nwhere = "{where}"\n')
 
 

@@ -38,8 +38,8 @@ from reference.flow_reference import TABLE1, material_toml, pressure_bcs, prism_
 
 from coupler_cli.analytical import terzaghi_F1
 from flow_solver.synthetic import structured_lattice
-from ipc.case import Case
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 L = 0.5
 P_STAR = 1.0e6
@@ -58,7 +58,7 @@ output_times = {[float(v) for v in TAUS * T_REF]}
 {material}
 [[flow.bc]]
 set = "left"
-type = "pressure"
+kind = "pressure"
 value = {P_STAR}
 """
 

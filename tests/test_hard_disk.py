@@ -45,7 +45,7 @@ def test_run_with_enospc_everywhere_ends_cleanly(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(P, "write_text", _enospc)
     monkeypatch.setattr(cli.os, "fsync", _enospc)
     monkeypatch.syspath_prepend(str(HERE))
-    from ipc.case import Case
+    from mldpm_case import Case
 
     out = tmp_path / "out"
     rc = cli.run_case(Case.from_text(CASE, str(tmp_path / "disk.toml")), out,

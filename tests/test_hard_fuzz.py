@@ -1,7 +1,7 @@
 """Property-based fuzzing of the case parser and validators and of the frame decoder
 (issue 13, "Fuzzing in CI").
 
-Each property asserts only this: a clean error (:class:`ipc.case.CaseError`,
+Each property asserts only this: a clean error (:class:`mldpm_case.CaseError`,
 :class:`ipc.errors.ProtocolError`) or a valid result; no other exception, no hang, and
 never an accepted NaN. The default run draws ``MLDPM_FUZZ_EXAMPLES`` (300) examples per
 property, about 10 s in all; the ``slow`` tier (``test_release_fuzz``) runs only when
@@ -28,10 +28,11 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from coupler_cli import cli, tomlwrite  # noqa: E402
+from coupler_cli import cli  # noqa: E402
 from ipc import wire  # noqa: E402
-from ipc.case import Case, CaseError  # noqa: E402
 from ipc.errors import ProtocolError  # noqa: E402
+from mldpm_case import Case, CaseError  # noqa: E402
+from mldpm_case import writer as tomlwrite  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 DEMO = Case.load(REPO / "cases" / "demo.toml")

@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from coupler_cli import cli
-from ipc.case import CaseError
+from mldpm_case import CaseError
 
 TRIALS = 150
 

@@ -17,10 +17,10 @@ import h5py
 import numpy as np
 import pytest
 
-from ipc.case import Case
 from mesh_gen import build_mesh, read_mesh, write_mesh
 from mesh_gen.cache import mesh_for_case
 from mesh_gen.io import GROUPS, MeshChecksumError
+from mldpm_case import Case
 
 REPO = Path(__file__).resolve().parent.parent
 COARSE = """

@@ -114,8 +114,8 @@ def test_umask_000_makes_nothing_world_writable(tmp_path):
 
 
 def test_mesh_cache_under_umask_000_is_not_world_writable(tmp_path):
-    from ipc.case import Case
     from mesh_gen.cache import mesh_for_case
+    from mldpm_case import Case
 
     case = Case.from_text('[mesh]\ngeometry = "prism"\nseed = 3\nsize = [0.3, 0.1, 0.1]\n'
                           '[mesh.aggregates]\nd_min = 0.02\nd_max = 0.04\n'

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from coupler_cli import cli
-from ipc.case import Case, CaseError
 from ipc.errors import EXIT_CASE, EXIT_FAILED, EXIT_INTERRUPT, EXIT_NAMES
+from mldpm_case import Case, CaseError
 
 HERE = Path(__file__).resolve().parent
 MODULES = {"mech": "fake_solvers.mech", "flow": "fake_solvers.flow"}

@@ -13,9 +13,9 @@ import pytest
 
 from coupler_cli import cli
 from coupler_cli.post import terzaghi
-from ipc.case import Case, CaseError
 from ipc.schedule import Schedule
 from mesh_gen import params as mesh_params
+from mldpm_case import Case, CaseError
 
 REPO = Path(__file__).resolve().parent.parent
 DEMO = (REPO / "cases" / "demo.toml").read_text()

@@ -10,9 +10,9 @@ import shutil
 import subprocess
 
 from ipc import version
-from ipc.case import Case
 from ipc.runner import compare_hello, hello_info
 from ipc.schedule import Schedule
+from mldpm_case import Case
 
 
 def test_a_changed_copy_has_another_source_digest(tmp_path):

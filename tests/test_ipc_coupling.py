@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 from fake_solvers.solver import FakeSolver
 
-from ipc.case import Case
 from ipc.channel import memory_pair
 from ipc.errors import HandshakeMismatch, PeerAborted, ProtocolError
 from ipc.runner import couple, run_standalone
+from mldpm_case import Case
 
 
 def toy_case(n_sync=10, scheme="jacobi", b=0.5, extra=""):

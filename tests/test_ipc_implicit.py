@@ -27,8 +27,8 @@ import numpy as np
 import pytest
 from test_ipc_coupling import run_pair, toy_case
 
-from ipc.case import Case, CaseError
 from ipc.schedule import Schedule
+from mldpm_case import Case, CaseError
 
 B, K = 1.0, 0.4  # gain b^2 / (S K) = 2.5
 

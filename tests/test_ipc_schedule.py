@@ -7,8 +7,8 @@ Times are compared exactly where they are computed from the same numbers
 import numpy as np
 import pytest
 
-from ipc.case import Case, CaseError
 from ipc.schedule import Schedule
+from mldpm_case import Case, CaseError
 
 
 def sched(text):

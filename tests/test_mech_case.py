@@ -2,7 +2,7 @@
 
 * Bad input (issue 3, "Show"): a missing material parameter, a negative
   modulus, an unknown set name and a time step above the stable limit each
-  stop with an ``ipc.case.CaseError`` naming the file and the key, raised
+  stop with an ``mldpm_case.CaseError`` naming the file and the key, raised
   before any step (``mldpm-mech`` leaves no mech.h5 behind); ``force_dt``
   lets an over-limit step through, on the user's word.
 * Surface pressure through the boundary triangles' tributary thirds: the
@@ -25,7 +25,6 @@ import h5py
 import numpy as np
 import pytest
 
-from ipc.case import Case, CaseError
 from mech_solver import validate_case
 from mech_solver.cli import run
 from mech_solver.loads import load_basis
@@ -33,6 +32,7 @@ from mech_solver.settings import read_settings
 from mech_solver.solver import InstabilityError, MechSolver
 from mesh_gen.build import build_mesh
 from mesh_gen.io import write_mesh
+from mldpm_case import Case, CaseError
 
 MESH = """
 [mesh]
@@ -199,7 +199,7 @@ def test_cli_standalone_run_and_results_layout(mesh, tmp_path, capfd):
     "history = \"table\"\ntimes = [0.5, 1.0, 3.0]\nvalues = [1.0, -2.0, 4.0]"])
 def test_history_tables_match_scalar_evaluation(hist):
     """The per-block tables (value_at, rate_at, integral_at) equal the scalar rules exactly."""
-    from mech_solver.settings import read_history
+    from mldpm_case.history import read_multiplier as read_history
 
     case = Case.from_text(f"[mech.load]\n{hist}\n")
     h = read_history(case.section("mech").subsection("load"))

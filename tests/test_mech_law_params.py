@@ -1,6 +1,6 @@
 """[mech.material] validation and the parameter array of the facet law.
 
-Each bad input must raise ipc.case.CaseError naming the key (the user fixes
+Each bad input must raise mldpm_case.CaseError naming the key (the user fixes
 the case file from the message alone); good input must land in the right slot
 of the kernel's parameter vector (exact equality: these are copies and
 products of the inputs).
@@ -11,11 +11,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ipc.case import Case, CaseError
 from mech_solver.law import N_PARAMS, MaterialParams
 from mech_solver.law import params as P
+from mldpm_case import Case, CaseError
 
 GOOD = """
+[biot]
+b = 0.5                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [mech.material]
 rho_s = 2460.0
 E0 = 4.648e10
@@ -28,7 +31,6 @@ sigma_c0 = 1.0e8
 mu_0 = 0.2
 mu_inf = 0.0
 sigma_N0 = 6.0e8
-b = 0.5
 """
 
 
@@ -37,7 +39,7 @@ def section(text):
 
 
 def test_good_section_reads_and_maps_to_array():
-    m = MaterialParams.from_section(section(GOOD))
+    m = MaterialParams.from_section(section(GOOD), b=0.5)
     assert m.E0 == 4.648e10 and m.alpha == 0.5455 and m.b == 0.5 and not m.elastic_only
     a = m.to_array()
     assert a.shape == (N_PARAMS,) and a.dtype == np.float64

@@ -46,10 +46,10 @@ import math
 import numpy as np
 import pytest
 
-from ipc.case import Case
 from mech_solver.law import H_EN_MAX, H_ET2_MAX, H_TN, dissipated_density
 from mech_solver.solver import MechSolver
 from mesh_gen import build_mesh
+from mldpm_case import Case
 
 SIGMA_T = 3.0e6
 E0 = 3.0e10

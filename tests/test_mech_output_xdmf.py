@@ -27,10 +27,10 @@ import numpy as np
 import pytest
 from test_mech_case import GOOD, MESH
 
-from ipc.case import Case
 from mech_solver.cli import run
 from mesh_gen.build import build_mesh
 from mesh_gen.io import write_mesh
+from mldpm_case import Case
 
 # test_mech_case's small prism and load, 3 output frames instead of 2
 CASE = MESH + GOOD.replace("t_sim = 2.0e-5", "t_sim = 1.5e-5").replace(

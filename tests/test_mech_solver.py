@@ -36,9 +36,9 @@ import h5py
 import numpy as np
 import pytest
 
-from ipc.case import Case
 from mech_solver.solver import MechSolver
 from mesh_gen.build import build_mesh
+from mldpm_case import Case
 
 MESH = """
 [mesh]
@@ -52,6 +52,9 @@ volume_fraction = 0.5
 """
 
 MATERIAL = """
+[biot]
+b = {b}                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [mech.material]
 rho_s = 2400.0
 E0 = 3.0e10
@@ -59,7 +62,6 @@ alpha = {alpha}
 sigma_t = 4.0e6
 l_t = 0.12
 r_st = 2.7
-b = {b}
 """
 
 

@@ -23,10 +23,10 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.stats import kstest
 
-from ipc.case import Case
 from mesh_gen import build_mesh
 from mesh_gen.params import read_mesh_params
 from mesh_gen.sieve import number_cdf
+from mldpm_case import Case
 
 
 def case(geometry: str, seed: int = 1, d=(0.02, 0.04), vf=0.6, extra: str = "") -> Case:

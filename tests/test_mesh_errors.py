@@ -9,10 +9,10 @@ geometry or key); the test asserts the key (and where it helps, the fix) is name
 import pytest
 from click.testing import CliRunner
 
-from ipc.case import Case, CaseError
 from mesh_gen import build_mesh
 from mesh_gen.cli import main
 from mesh_gen.params import read_mesh_params
+from mldpm_case import Case, CaseError
 
 GOOD = {
     "geometry": '"prism"',

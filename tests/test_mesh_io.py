@@ -20,12 +20,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from ipc.case import Case
 from mesh_gen import build_mesh, mass_properties, mesh_from_nodes, read_mesh, write_mesh
 from mesh_gen.cache import mesh_for_case
 from mesh_gen.cli import main
 from mesh_gen.io import CHECKSUM_ATTR, MeshFileError, dataset_checksum
 from mesh_gen.xdmf import write_xdmf
+from mldpm_case import Case
 
 COARSE = """
 [mesh]
@@ -145,17 +145,28 @@ def test_cli_from_deck_branch(tmp_path, monkeypatch, mesh):
 
     seen = {}
 
-    def fake_import(path, case_out=None, tets="deck"):
-        seen["args"] = (Path(path), case_out)
+    import mldpm_case.deck as deck_case
+
+    def fake_read(path, tets="deck"):
+        return ("deck of", Path(path))
+
+    def fake_import(path, tets="deck", deck=None):
+        seen["args"] = (Path(path), deck)
         return mesh
 
+    def fake_case(deck, mesh_path=None, decks_folder=None):
+        return f"# case of {deck[1].name}\n"
+
+    monkeypatch.setattr(decks, "read_deck", fake_read)
     monkeypatch.setattr(decks, "import_deck", fake_import)
+    monkeypatch.setattr(deck_case, "case_toml", fake_case)
     out = tmp_path / "deck.h5"
     deck = tmp_path / "d.inp"
     res = CliRunner().invoke(main, ["--from-deck", str(deck), "-o", str(out), "--case-out",
                                     str(tmp_path / "c.toml")])
     assert res.exit_code == 0, res.output
-    assert seen["args"] == (deck, tmp_path / "c.toml")
+    assert seen["args"] == (deck, ("deck of", deck))
+    assert (tmp_path / "c.toml").read_text() == "# case of d.inp\n"
     assert read_mesh(out).fingerprint == mesh.fingerprint
 
 

@@ -23,9 +23,9 @@ closure vectors at 1e-12 of the mean facet area times its length scale.
 import numpy as np
 import pytest
 
-from ipc.case import Case
 from mesh_gen import build_mesh, mesh_from_nodes
 from mesh_gen.tessellation import EDGES, FACES, FACET_EDGE, FACET_FACE, signed_tet_volume
+from mldpm_case import Case
 
 COARSE = """
 [mesh]

@@ -22,10 +22,10 @@ import pytest
 from reference.paper_decks import paper_deck
 
 import mesh_gen
-from ipc.case import Case
 from mesh_gen import decks
 from mesh_gen import ldpm_preprocessor as lp
 from mesh_gen.decks import DeckError
+from mldpm_case import Case
 
 COARSE = """
 [mesh]

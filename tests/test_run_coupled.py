@@ -51,12 +51,14 @@ volume_fraction = 0.4
 def mech_section(b, bcs, load=""):
     rows = "".join(f'[[mech.bc]]\nset = "{s}"\ncomponents = ["{c}"]\n' for s, c in bcs)
     return f"""
+[biot]
+b = {b}                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [mech.material]
 rho_s = 2400.0
 E0 = {E0}
 alpha = 0.3
 elastic_only = true
-b = {b}
 [mech.time]
 mass_damping = 1.0e5
 {rows}{load}"""
@@ -88,7 +90,6 @@ mu_f = 1.0e-3
 K_f = 2.2e9
 kappa_0 = 0.0
 M_b = {M_B}
-b = {B}
 [flow.initial]
 p = {P0}
 """ + coupling(scheme))
@@ -119,13 +120,12 @@ mu_f = 1.0e-3
 K_f = 2.2e9
 kappa_0 = 1.0e-15
 M_b = {M_B}
-b = {b}
 [[flow.bc]]
 set = "top"
-type = "pressure"
+kind = "pressure"
 history = "ramp"
 value = 1.0e5
-t_ramp = 0.5
+rise_time = 0.5
 """ + coupling(scheme, k_time=0.5 / t_sim, n_sync=n_sync))
 
 

@@ -74,8 +74,8 @@ def test_plain_jacobi_fails_at_796_exchanges(tmp):
 
 def test_the_case_builder_sets_what_it_says():
     text = bench.case_text(1, "ci", "implicit", 796, 2.0)
-    from ipc.case import Case
     from ipc.schedule import Schedule
+    from mldpm_case import Case
 
     sched = Schedule.from_case(Case.from_text(text, "t.toml"))
     assert sched.scheme == "implicit" and sched.iteration.acceleration == "iqn-ils"

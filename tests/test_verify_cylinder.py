@@ -20,7 +20,7 @@ import pytest
 from coupler_cli import analytical as an
 from coupler_cli.post import cylinder
 from coupler_cli.post.results import PROFILE_COLUMNS, read_profiles
-from ipc.case import Case, CaseError
+from mldpm_case import Case, CaseError
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "hollow_cylinder.toml"
 R_I, R_O, D, P_I = 0.1, 0.725, 0.1, 50.0e6

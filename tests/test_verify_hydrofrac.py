@@ -18,7 +18,7 @@ import pytest
 
 from coupler_cli.post import hydrofrac
 from coupler_cli.post.results import read_profiles
-from ipc.case import Case
+from mldpm_case import Case
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "hydrofrac.toml"
 R_I, R_O, D = 0.1, 0.725, 0.1

@@ -47,7 +47,7 @@ import pytest
 
 from coupler_cli.post import terzaghi as T
 from coupler_cli.post.results import PROFILE_COLUMNS, read_profiles
-from ipc.case import Case, CaseError
+from mldpm_case import Case, CaseError
 
 REPO = Path(__file__).resolve().parent.parent
 P_TOL_FIRST = 0.04
@@ -172,7 +172,7 @@ def test_setup_read_from_the_case():
     (1, lambda s: s.replace("mode = 1\n", "mode = 3\n"), "[post] mode"),
     (1, lambda s: s.replace("n_bins = 10", "n_bins = 10\nbins = 3"), "bins"),
     (1, lambda s: s.replace("0.003125, ", ""), "output_times"),
-    (1, lambda s: s.replace('type = "pressure"\nvalue = 0.0', 'type = "pressure"\nvalue = 5.0'),
+    (1, lambda s: s.replace('kind = "pressure"\nvalue = 0.0', 'kind = "pressure"\nvalue = 5.0'),
      "[[flow.bc]] value"),
     (1, lambda s: s.replace('history = "ramp"                # fast', 'history = "table"  # x'),
      "history"),

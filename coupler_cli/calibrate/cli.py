@@ -17,7 +17,7 @@ from pathlib import Path
 
 import click
 
-from ipc.case import Case, CaseError
+from mldpm_case import Case, CaseError
 
 from .fit import edit_material, fit_elastic
 from .stiffness import lattice

@@ -7,8 +7,9 @@ A case opts in with a ``[post]`` section naming its benchmark::
 
 Each benchmark is a module of this package with three functions:
 
-- ``validate(case)``: check ``[post]`` (and what the benchmark needs from the
-  rest of the case) before any work; raise :class:`ipc.case.CaseError`;
+- ``read(case, sections)``: the ``[post]`` reader: check ``[post]`` and take what the
+  benchmark needs from the typed sections read before it (``sections["mech"]``...);
+  raise :class:`mldpm_case.CaseError`;
 - ``run(case, out_dir) -> list[Path]``: after one successful run, write
   ``profiles.csv``, figures and ``errors.json`` into ``out_dir``;
 - ``run_sweep(case, out_dir, results) -> list[Path]``: after a sweep
@@ -23,11 +24,17 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import click
 
-from ipc.case import Case, CaseError
+import flow_solver.case  # noqa: F401  (the section readers this one consumes)
+import ipc.schedule  # noqa: F401
+import mech_solver.settings  # noqa: F401
+import mesh_gen.params  # noqa: F401
+from mldpm_case import Case, CaseConfig, CaseError, as_config, load, register_section
 
 #: benchmark name -> module of this package
 BENCHMARKS = {
@@ -37,30 +44,47 @@ BENCHMARKS = {
 }
 
 
-def _module(case: Case):
-    sec = case.section("post")
-    name = sec.get_str("benchmark", choices=tuple(BENCHMARKS))
+@dataclass(frozen=True)
+class PostConfig:
+    """``[post]``: the benchmark and what its reference needs (its module's ``Setup``)."""
+
+    benchmark: str
+    setup: Any
+
+
+def _module(name: str):
     return importlib.import_module(f"{__name__}.{BENCHMARKS[name]}")
 
 
-def validate(case: Case) -> None:
+def _read_section(case: Case, sections) -> PostConfig:
+    """The ``[post]`` reader: the benchmark module reads its keys and takes the load
+    and material from the typed sections read before it."""
+    name = case.section("post").get_str("benchmark", choices=tuple(BENCHMARKS))
+    return PostConfig(name, _module(name).read(case, sections))
+
+
+register_section("post", _read_section, "coupler_cli/post/__init__.py")
+
+
+def validate(case: Case | CaseConfig) -> None:
     """Check ``[post]``; a case without one has nothing to check."""
-    if case.has("post"):
-        _module(case).validate(case)
+    as_config(case)
 
 
-def run(case: Case, out_dir: Path) -> list[Path]:
+def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     """Post-process one finished run in ``out_dir``; [] if the case has no ``[post]``."""
-    if not case.has("post"):
+    case = as_config(case)
+    if case.post is None:
         return []
-    return list(_module(case).run(case, Path(out_dir)))
+    return list(_module(case.post.benchmark).run(case, Path(out_dir)))
 
 
-def run_sweep(case: Case, out_dir: Path, results: list[dict]) -> list[Path]:
+def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> list[Path]:
     """Post-process a finished sweep in ``out_dir``; [] if the case has no ``[post]``."""
-    if not case.has("post"):
+    case = as_config(case)
+    if case.post is None:
         return []
-    return list(_module(case).run_sweep(case, Path(out_dir), results))
+    return list(_module(case.post.benchmark).run_sweep(case, Path(out_dir), results))
 
 
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
@@ -73,10 +97,10 @@ def main(run_dir):
             # the variants that finished (a partial sweep is post-processed as far as it got)
             results = [r for r in json.loads((d / "sweep.json").read_text())
                        if r.get("exit_code") == 0]
-            case = Case.load(d / "sweep_case.toml")
+            case = load(d / "sweep_case.toml")
             made = run_sweep(case, d, results)
         else:
-            case = Case.load(d / "case.toml")
+            case = load(d / "case.toml")
             made = run(case, d)
     except CaseError as exc:
         click.echo(f"mldpm-post: error: {exc}", err=True)

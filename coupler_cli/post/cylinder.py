@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case, CaseError
+from mldpm_case import Case, CaseConfig, CaseError, as_config, load
 
 from .. import analytical as an
 from .results import read_flow, read_mech, write_profiles
@@ -41,63 +41,70 @@ BORE_TOL = 1.0e-3
 
 
 # ------------------------------------------------------------------ case reading
-def _post_section(case: Case, benchmark: str):
-    sec = case.section("post")
-    sec.get_str("benchmark")
-    n_bins = sec.get_int("n_bins", N_BINS, min=2)
-    return sec, n_bins
-
-
-def validate(case: Case) -> None:
-    """``[post]`` keys, and the bore load the comparison needs."""
-    sec, _ = _post_section(case, "hollow_cylinder")
-    sec.reject_unknown()
-    setup(case)
-
-
-def _load_on(case: Case, kind: str, set_name: str) -> dict | None:
-    for s in case.data.get("mech", {}).get("load", []) or []:
-        if s.get("kind") == kind and s.get("set") == set_name:
-            return s
+def _load_on(mech, kind: str, set_name: str):
+    """The ``[[mech.load]]`` of ``kind`` on ``set_name`` (a typed LoadSpec) or None."""
+    for ld in (mech.loads if mech is not None else ()):
+        if ld.kind == kind and ld.set == set_name:
+            return ld
     return None
 
 
-def _flow_bc(case: Case, set_name: str) -> dict | None:
-    for s in case.data.get("flow", {}).get("bc", []) or []:
-        if s.get("set") == set_name and s.get("type", "pressure") == "pressure":
-            return s
+def _flow_bc(flow, set_name: str):
+    """The pressure ``[[flow.bc]]`` on ``set_name`` (typed) or None."""
+    for bc in (flow.bcs if flow is not None else ()):
+        if bc.set == set_name and bc.kind == "pressure":
+            return bc
     return None
 
 
-def setup(case: Case) -> dict:
-    """What the comparison needs from the case: radii, bore loads, material, k_time.
+def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
+               reject_unknown: bool = True) -> dict:
+    """What the comparison needs, from the typed sections: radii, bore loads, material,
+    k_time, and ``[post] n_bins``.
 
     Radii come from ``[mesh]`` (a generated mesh) or are left ``None`` (a deck
     mesh: taken from the particle radii by :func:`_radii`).
     """
-    mesh = case.data.get("mesh", {})
-    mat = case.data.get("mech", {}).get("material", {})
-    load = _load_on(case, "pressure", "inner")
+    sec = case.section("post")
+    sec.get_str("benchmark")
+    n_bins = sec.get_int("n_bins", N_BINS, min=2)
+    if reject_unknown:
+        sec.reject_unknown()
+    mesh, mech, flow = sections.get("mesh"), sections.get("mech"), sections.get("flow")
+    load = _load_on(mech, "pressure", "inner")
     if load is None:
-        raise CaseError(f"{case.path}: [post] benchmark {case.data['post']['benchmark']!r} needs a "
+        raise CaseError(f"{case.path}: [post] benchmark {benchmark!r} needs a "
                         "[[mech.load]] with kind = \"pressure\" on set \"inner\" (the bore load)")
-    for key in ("E0", "alpha"):
-        if key not in mat:
-            raise CaseError(f"{case.path}: [mech.material] {key}: needed by [post]; add it")
-    mode = case.data.get("case", {}).get("mode", "two-way")
-    bc = _flow_bc(case, "inner")
+    mode = sections["mode"]
+    bc = _flow_bc(flow, "inner")
     if mode != "mech" and bc is None:
-        raise CaseError(f"{case.path}: [post]: needs a [[flow.bc]] of type \"pressure\" on set "
+        raise CaseError(f"{case.path}: [post]: needs a [[flow.bc]] of kind \"pressure\" on set "
                         "\"inner\" (the bore pore pressure)")
-    p_m = float(load["value"])
-    p_i = float(bc["value"]) if bc is not None else p_m
+    generated = getattr(mesh, "geometry", "deck") in ("hollow_cylinder", "cylinder")
+    p_m = float(load.value)
+    p_i = float(bc.history.end) if bc is not None else p_m
     return {
-        "r_i": mesh.get("inner_radius"), "r_o": mesh.get("outer_radius"),
-        "p_m": p_m, "p_i": p_i, "E0": float(mat["E0"]), "alpha": float(mat["alpha"]),
-        "b": float(mat.get("b", 0.0)), "mode": mode,
-        "k_time": float(case.data.get("coupling", {}).get("k_time", 1.0)),
-        "d_min": mesh.get("aggregates", {}).get("d_min"),
+        "r_i": mesh.dims[0] if generated else None, "r_o": mesh.dims[1] if generated else None,
+        "thickness": mesh.dims[2] if generated else None,
+        "p_m": p_m, "p_i": p_i, "E0": mech.material.E0, "alpha": mech.material.alpha,
+        "b": sections["biot"] or 0.0, "mode": mode,
+        "k_time": sections["coupling"].k_time,
+        "d_min": mesh.d_min if generated else None, "n_bins": n_bins,
     }
+
+
+def read(case: Case, sections) -> dict:
+    """The ``[post]`` reader of ``benchmark = "hollow_cylinder"``."""
+    return setup_from(case, sections)
+
+
+def setup(case: Case | CaseConfig) -> dict:
+    return as_config(case).post.setup
+
+
+def validate(case: Case | CaseConfig) -> None:
+    """``[post]`` keys, and the bore load the comparison needs."""
+    setup(case)
 
 
 def _radii(cfg: dict, r_particles: np.ndarray) -> tuple[float, float]:
@@ -132,7 +139,8 @@ def _frame_of(times: np.ndarray, t: float) -> int | None:
 class CylinderRun:
     """A finished cylinder run: radial samples at every mechanical output time."""
 
-    def __init__(self, case: Case, out_dir: Path, n_bins: int = N_BINS):
+    def __init__(self, case: Case | CaseConfig, out_dir: Path, n_bins: int = N_BINS):
+        case = as_config(case)
         self.case, self.dir, self.cfg = case, Path(out_dir), setup(case)
         self.mech = read_mech(self.dir) if (self.dir / "mech.h5").is_file() else None
         self.flow = read_flow(self.dir) if (self.dir / "flow.h5").is_file() else None
@@ -290,10 +298,10 @@ def plot_run(run: CylinderRun, err: dict, path: Path) -> Path:
     return path
 
 
-def run(case: Case, out_dir: Path) -> list[Path]:
+def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     """profiles.csv, errors.json and cylinder_profile.png of one finished run."""
-    _, n_bins = _post_section(case, "hollow_cylinder")
-    cr = CylinderRun(case, out_dir, n_bins)
+    case = as_config(case)
+    cr = CylinderRun(case, out_dir, setup(case)["n_bins"])
     made = [cr.write_profiles()]
     err = cylinder_errors(cr)
     path = Path(out_dir) / "errors.json"
@@ -313,10 +321,10 @@ def _variant_errors(out_dir: Path, results: list[dict]) -> list[dict]:
         d = Path(out_dir) / res["dir"]
         f = d / "errors.json"
         if not f.is_file():
-            run(Case.load(d / "case.toml"), d)
+            run(load(d / "case.toml"), d)
         e = json.loads(f.read_text())
         e["dir"] = res["dir"]
-        e["seed"] = Case.load(d / "case.toml").data.get("mesh", {}).get("seed")
+        e["seed"] = getattr(load(d / "case.toml").mesh, "seed", None)
         summ = d / "summary.json"
         if summ.is_file():
             s = json.loads(summ.read_text())
@@ -462,7 +470,7 @@ def plot_sweep_displacement(rows: list[dict], nu: float, path: Path) -> Path | N
     return path
 
 
-def run_sweep(case: Case, out_dir: Path, results: list[dict]) -> list[Path]:
+def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> list[Path]:
     """Figures 13-16 and the error table over all variants of a sweep."""
     out_dir = Path(out_dir)
     rows = _variant_errors(out_dir, results)

@@ -39,10 +39,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case
+from mldpm_case import Case, CaseConfig, as_config, load
 
 from .. import analytical as an
-from .cylinder import BORE_TOL, N_BINS, _plt, _stats, radial, runs_markdown, setup
+from .cylinder import (
+    BORE_TOL,
+    N_BINS,
+    _load_on,
+    _plt,
+    _stats,
+    radial,
+    runs_markdown,
+    setup,
+    setup_from,
+)
 from .results import read_flow, read_mech, write_profiles
 
 #: tangent compliance du/dp, in units of the elastic one, that marks the runaway [-]
@@ -55,43 +65,44 @@ N_ELASTIC = 3
 SLICE = 0.15
 
 
-def _post(case: Case):
+def read(case: Case, sections) -> dict:
+    """The ``[post]`` reader of ``benchmark = "hydrofrac"``: the cylinder's setup (bore
+    loads, radii, material) plus the peak criteria and the slice of the maps."""
+    base = setup_from(case, sections, "hydrofrac", reject_unknown=False)
     sec = case.section("post")
     sec.get_str("benchmark")
-    n_bins = sec.get_int("n_bins", N_BINS, min=2)
+    sec.get_int("n_bins", N_BINS, min=2)
     crit = {"runaway": sec.get_float("runaway", RUNAWAY, min_exclusive=0.0, max=100.0),
             "tangent": sec.get_float("tangent", TANGENT, min_exclusive=1.0, max=1e3)}
     slab = sec.get_float("slice", SLICE, min_exclusive=0.0, max=0.5)
-    return sec, n_bins, crit, slab
-
-
-def validate(case: Case) -> None:
-    sec, *_ = _post(case)
     sec.reject_unknown()
-    setup(case)
-    _bore_history(case)
+    bore = _load_on(sections.get("mech"), "pressure", "inner")
+    return {**base, "crit": crit, "slice": slab, "bore_load": bore}
 
 
-def _bore_history(case: Case):
-    """The bore load multiplier h(t) (mech time) of the [[mech.load]] on "inner"."""
-    from mech_solver.settings import read_settings
+def _post(case: CaseConfig):
+    cfg = case.post.setup
+    return None, cfg["n_bins"], cfg["crit"], cfg["slice"]
 
-    s = read_settings(case)
-    for ld in s.loads:
-        if ld.kind == "pressure" and ld.set == "inner":
-            return ld
-    raise AssertionError("setup() checked the bore load")
+
+def validate(case: Case | CaseConfig) -> None:
+    as_config(case)
+
+
+def _bore_history(case: CaseConfig):
+    """The bore load (its multiplier h(t) in mech time) of the [[mech.load]] on "inner"."""
+    return case.post.setup["bore_load"]
 
 
 class HydrofracRun:
     """A finished hydrofrac run (two-way, mech-only or flow-only)."""
 
-    def __init__(self, case: Case, out_dir: Path, n_bins: int = N_BINS):
+    def __init__(self, case: Case | CaseConfig, out_dir: Path, n_bins: int = N_BINS):
+        case = as_config(case)
         self.case, self.dir, self.cfg = case, Path(out_dir), setup(case)
         self.mech = read_mech(self.dir) if (self.dir / "mech.h5").is_file() else None
         self.flow = read_flow(self.dir) if (self.dir / "flow.h5").is_file() else None
-        mesh = case.data.get("mesh", {})
-        self.thickness = float(mesh.get("thickness", 0.0)) or None
+        self.thickness = self.cfg["thickness"] or None
         if self.mech is not None:
             self.time = self.mech.time
             self.r_p, self.ur = radial(self.mech.coords, self.mech.displacement)
@@ -311,7 +322,8 @@ def plot_maps(hr: HydrofracRun, err: dict, slab: float, path: Path, flow_run=Non
     return path
 
 
-def run(case: Case, out_dir: Path) -> list[Path]:
+def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
+    case = as_config(case)
     _, n_bins, crit, slab = _post(case)
     hr = HydrofracRun(case, out_dir, n_bins)
     made = [hr.write_profiles(), hr.write_curve()]
@@ -334,11 +346,11 @@ def _load_variants(out_dir: Path, results: list[dict]) -> list[dict]:
         d = Path(out_dir) / res["dir"]
         if res.get("exit_code") != 0 and not _has_frames(d):
             continue
-        case = Case.load(d / "case.toml")
+        case = load(d / "case.toml")
         if not (d / "errors.json").is_file():
             run(case, d)
         e = json.loads((d / "errors.json").read_text())
-        e.update(dir=res["dir"], seed=case.data.get("mesh", {}).get("seed"), case=case,
+        e.update(dir=res["dir"], seed=getattr(case.mesh, "seed", None), case=case,
                  exit_code=res.get("exit_code"))
         s = d / "summary.json"
         if s.is_file():
@@ -473,7 +485,8 @@ def _map_pair(out_dir: Path, rows: list[dict], b: float, slab: float, n_bins: in
     return made
 
 
-def run_sweep(case: Case, out_dir: Path, results: list[dict]) -> list[Path]:
+def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> list[Path]:
+    case = as_config(case)
     out_dir = Path(out_dir)
     _, n_bins, _, slab = _post(case)
     rows = _load_variants(out_dir, results)

@@ -9,11 +9,13 @@ A case opts in with::
     n_bins = 10       # depth bins over [0, L] (default 10)
     fractions = [0.0625, 0.125, 0.25, 0.5, 1.0]   # output times / t_sim (default)
 
-The load is read from the case itself, so the reference always matches what was
-applied: mode 1 from the ``[[mech.load]]`` on ``top`` (kind ``pressure`` or
-``traction``; history ``constant`` or ``ramp``, its ``rise_time`` in mech time
-times ``k_time``), mode 2 from the ``[[flow.bc]]`` of type ``pressure`` on
-``top`` (``constant`` or ``ramp`` from 0, ``t_ramp`` in flow time). The
+The load is taken from the typed case (:class:`mldpm_case.CaseConfig`, read by the
+solvers' own section readers), so the reference always matches what was applied:
+mode 1 from the ``[[mech.load]]`` on ``top`` (kind ``pressure`` or ``traction``;
+history ``constant`` or ``ramp``, its ``rise_time`` in mech time times ``k_time``),
+mode 2 from the ``[[flow.bc]]`` of kind ``pressure`` on ``top`` (``constant`` or a
+``ramp`` from 0, its ``rise_time`` in flow time; a ramp without ``start`` starts at
+``[flow.initial] p``, as in the solver). The
 analytical reference is :mod:`coupler_cli.analytical` for that load history
 (a linear ramp is superposed in closed form; a constant load is the step).
 
@@ -40,14 +42,12 @@ Outputs of :func:`run` (one run folder):
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ipc.case import Case, CaseError
-from ipc.schedule import Schedule
+from mldpm_case import Case, CaseConfig, CaseError, as_config, load
 
 from ..analytical import (
     PoroelasticConstants,
@@ -97,72 +97,47 @@ class Setup:
         return self.t_sim * np.asarray(self.fractions)
 
 
-def _err(case: Case, where: str, msg: str) -> CaseError:
+def _err(case, where: str, msg: str) -> CaseError:
     return CaseError(f"{case.path}: {where}: {msg}")
 
 
-def _number(sec, key: str, default: float = 0.0) -> float:
-    """``sec``'s ``key`` as a finite number (the post-processor reads the loads before their
-    own solver's check does): a list, a table or a string is a CaseError naming the key."""
-    v = sec.data.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _err(sec.case, f"[{sec.name}] {key}", f"must be a finite number, got {v!r}")
-    return float(v)
-
-
-def _vector(sec) -> tuple:
-    v = sec.data.get("vector", [0.0, 0.0, 0.0])
-    if not isinstance(v, list) or len(v) != 3 or any(
-            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
-            for x in v):
-        raise _err(sec.case, f"[{sec.name}] vector", f"must be 3 finite numbers [Pa], got {v!r}")
-    return tuple(float(x) for x in v)
-
-
-def _on_top(case: Case, dotted: str, top: str) -> list:
-    return [s for s in case.sections(dotted) if s.data.get("set") == top]
-
-
-def _mech_load(case: Case, top: str) -> tuple[str, float, tuple, float]:
+def _mech_load(case: Case, mech, top: str) -> tuple[str, float, tuple, float]:
     """(kind, value, vector, rise_time [mech s]) of the mechanical load on ``top``."""
-    loads = _on_top(case, "mech.load", top)
+    loads = [(i, ld) for i, ld in enumerate(mech.loads) if ld.set == top]
     if len(loads) != 1:
         raise _err(case, "[[mech.load]]", f"mode 1 needs exactly one load on set {top!r} "
                    f"(kind = \"pressure\", value = t* [Pa]), found {len(loads)}")
-    load = loads[0]
-    kind = load.data.get("kind")
-    if kind not in ("pressure", "traction"):
-        raise _err(case, f"[{load.name}] kind", f"the Terzaghi load must be \"pressure\" or "
-                   f"\"traction\", got {kind!r}")
-    hist = load.data.get("history", "constant")
-    if hist == "constant":
-        rise = 0.0
-    elif hist == "ramp":
-        rise = _number(load, "rise_time")
-    else:
-        raise _err(case, f"[{load.name}] history", f"the analytical reference knows a step "
-                   f"(\"constant\") or a linear \"ramp\", got {hist!r}")
-    return kind, _number(load, "value"), _vector(load), rise
+    i, load = loads[0]
+    if load.kind not in ("pressure", "traction"):
+        raise _err(case, f"[mech.load[{i}]] kind", f"the Terzaghi load must be \"pressure\" or "
+                   f"\"traction\", got {load.kind!r}")
+    if load.history.kind not in ("constant", "ramp"):
+        raise _err(case, f"[mech.load[{i}]] history", f"the analytical reference knows a step "
+                   f"(\"constant\") or a linear \"ramp\", got {load.history.kind!r}")
+    return load.kind, load.value, tuple(float(x) for x in load.vector), load.history.rise_time
 
 
-def _flow_bc(case: Case, top: str) -> tuple[float, float]:
-    """(value [Pa], ramp time [flow s]) of the pressure bc on ``top``."""
-    bcs = [s for s in _on_top(case, "flow.bc", top) if s.data.get("type") == "pressure"]
+def _flow_bc(case: Case, flow, top: str) -> tuple[float, float]:
+    """(value [Pa], ramp time [flow s]) of the pressure bc on ``top``, as the flow solver
+    reads it (a ramp without ``start`` starts at ``[flow.initial] p``)."""
+    bcs = [bc for bc in flow.bcs if bc.set == top and bc.kind == "pressure"]
     if len(bcs) != 1:
         raise _err(case, "[[flow.bc]]", f"Terzaghi needs one pressure bc on set {top!r} "
                    f"(p = 0 in mode 1, p = p* in mode 2), found {len(bcs)}")
-    hist = bcs[0].data.get("history", "constant")
-    value = _number(bcs[0], "value")
-    if hist == "constant":
-        return value, 0.0
-    if hist == "ramp" and _number(bcs[0], "start") == 0.0:
-        return value, _number(bcs[0], "t_ramp")
-    raise _err(case, f"[{bcs[0].name}] history", "the analytical reference knows a constant "
-               "pressure or a ramp from start = 0")
+    h = bcs[0].history
+    where = bcs[0].key.removesuffix(" set")
+    if h.kind == "constant":
+        return h.end, 0.0
+    if h.kind == "ramp" and h.start == 0.0:
+        return h.end, h.rise_time
+    raise _err(case, f"{where} history", "the analytical reference knows a constant "
+               f"pressure or a ramp from start = 0 (this one starts at {h.start:g} Pa; a ramp "
+               "without start begins at [flow.initial] p)")
 
 
-def read_setup(case: Case) -> Setup:
-    """Read ``[post]`` and the load of the case; CaseError naming the key and the fix."""
+def read(case: Case, sections) -> Setup:
+    """The ``[post]`` reader of ``benchmark = "terzaghi"``: ``[post]`` and the load, from
+    the typed ``[coupling]``, ``[mech]``, ``[flow]`` (CaseError naming the key and the fix)."""
     sec = case.section("post")
     sec.get_str("benchmark")
     mode = sec.get_int("mode")
@@ -177,27 +152,27 @@ def read_setup(case: Case) -> Setup:
         raise sec.error("fractions", f"must be increasing numbers in (0, 1] (output times / "
                         f"t_sim), got {fr}")
     sec.reject_unknown()
-    sched = Schedule.from_case(case)
+    sched = sections["coupling"]
     for f in fr:
         t = f * sched.t_sim
         if not any(sched.same_time(t, o) for o in sched.output_times):
             raise _err(case, "[coupling] output_times", f"needs t_sim x {f:g} = {t:g} s for "
                        f"[post] fractions; add it (output times are mech time)")
-    mech = case.section("mech.material").data
-    flow = case.section("flow.material").data
-    try:
-        const = PoroelasticConstants.from_ldpm(
-            E0=float(mech["E0"]), alpha=float(mech["alpha"]), b=float(flow["b"]),
-            M_b=float(flow["M_b"]), kappa_0=float(flow["kappa_0"]), mu_f=float(flow["mu_f"]))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise _err(case, "[mech.material]/[flow.material]", f"Terzaghi needs E0, alpha, b, "
-                   f"M_b, kappa_0 > 0, mu_f: {exc}") from None
+    mech, flow = sections.get("mech"), sections.get("flow")
+    if mech is None or flow is None or sections.get("biot") is None:
+        raise _err(case, "[mech.material]/[flow.material]/[biot]", "Terzaghi needs E0, "
+                   "alpha ([mech.material]), b ([biot]), M_b, kappa_0 > 0, mu_f "
+                   "([flow.material])")
+    fm = flow.material
+    const = PoroelasticConstants.from_ldpm(
+        E0=mech.material.E0, alpha=mech.material.alpha, b=sections["biot"], M_b=fm.M_b,
+        kappa_0=fm.kappa_0, mu_f=fm.mu_f)
     if const.consolidation_coefficient <= 0.0:
         raise _err(case, "[flow.material] kappa_0", "must be > 0 for consolidation")
-    p_top, t_ramp = _flow_bc(case, top)
+    p_top, t_ramp = _flow_bc(case, flow, top)
     kind, vec, rise = "pressure", (0.0, 0.0, 0.0), 0.0
     if mode == 1:
-        kind, load, vec, rise_m = _mech_load(case, top)
+        kind, load, vec, rise_m = _mech_load(case, mech, top)
         rise = rise_m * sched.k_time
         if kind == "traction" and not any(vec):
             raise _err(case, "[[mech.load]] vector", "the traction on the top is zero")
@@ -210,16 +185,21 @@ def read_setup(case: Case) -> Setup:
         load, rise = p_top, t_ramp
         if load == 0.0:
             raise _err(case, "[[flow.bc]] value", "mode 2 needs p* != 0 on the top")
-        for s in _on_top(case, "mech.load", top):
-            if _number(s, "value") != 0.0 or any(_vector(s)):
-                raise _err(case, f"[{s.name}]", "mode 2 has zero traction on the top; remove "
-                           "the load or set its value to 0")
+        for i, ld in enumerate(mech.loads):
+            if ld.set == top and (ld.value != 0.0 or any(ld.vector)):
+                raise _err(case, f"[mech.load[{i}]]", "mode 2 has zero traction on the top; "
+                           "remove the load or set its value to 0")
     return Setup(mode=mode, top=top, n_bins=n_bins, fractions=tuple(float(f) for f in fr),
                  load=float(load), rise_time=float(rise), load_kind=kind,
                  traction=tuple(vec), k_time=sched.k_time, t_sim=sched.t_sim, constants=const)
 
 
-def validate(case: Case) -> None:
+def read_setup(case: Case | CaseConfig) -> Setup:
+    """The :class:`Setup` of a case (read through :func:`mldpm_case.as_config`)."""
+    return as_config(case).post.setup
+
+
+def validate(case: Case | CaseConfig) -> None:
     read_setup(case)
 
 
@@ -237,7 +217,7 @@ class Column:
         return np.clip(self.offset - x @ self.normal, 0.0, self.L)
 
 
-def _mesh(case: Case, out_dir: Path):
+def _mesh(case: CaseConfig, out_dir: Path):
     from mesh_gen import read_mesh
 
     summ = out_dir / "summary.json"
@@ -250,7 +230,7 @@ def _mesh(case: Case, out_dir: Path):
     return mesh_for_case(case)[0]
 
 
-def column(case: Case, out_dir: Path, top: str) -> Column:
+def column(case: CaseConfig, out_dir: Path, top: str) -> Column:
     mesh = _mesh(case, out_dir)
     if top not in mesh.face_sets:
         raise _err(case, "[post] top", f"no face set {top!r} in the mesh; it has "
@@ -278,8 +258,9 @@ def _frames(times: np.ndarray, wanted: np.ndarray, t_sim: float, what: str) -> n
     return np.array(idx)
 
 
-def evaluate(case: Case, out_dir: Path) -> dict:
+def evaluate(case: Case | CaseConfig, out_dir: Path) -> dict:
     """Profiles and errors of one finished run (arrays and numbers, SI)."""
+    case = as_config(case)
     s = read_setup(case)
     out_dir = Path(out_dir)
     col = column(case, out_dir, s.top)
@@ -351,8 +332,9 @@ def _counts(out_dir: Path) -> dict:
     return {}
 
 
-def run(case: Case, out_dir: Path) -> list[Path]:
+def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
+    case = as_config(case)
     ev = evaluate(case, out_dir)
     made = [write_profiles(out_dir / PROFILES, ev["rows"])]
     (out_dir / ERRORS).write_text(json.dumps(ev["errors"], indent=2) + "\n")
@@ -431,7 +413,7 @@ def _group_key(values: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in rest.items())
 
 
-def run_sweep(case: Case, out_dir: Path, results: list[dict]) -> list[Path]:
+def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> list[Path]:
     """Mean of the seeds (with min/max) per group of variants differing only in mesh.seed."""
     out_dir = Path(out_dir)
     groups: dict[str, list[dict]] = {}
@@ -443,7 +425,7 @@ def run_sweep(case: Case, out_dir: Path, results: list[dict]) -> list[Path]:
         evs = []
         for r in members:
             d = out_dir / r["dir"]
-            vcase = Case.load(d / "case.toml")
+            vcase = load(d / "case.toml")
             evs.append(evaluate(vcase, d))
             if not (d / PROFILES).is_file():
                 run(vcase, d)

@@ -188,8 +188,10 @@ class MaterialParams:
 
     # ------------------------------------------------------------------
     @classmethod
-    def from_section(cls, sec) -> MaterialParams:
-        """Read ``[mech.material]`` (SI units) from an :class:`ipc.case.Section`.
+    def from_section(cls, sec, b: float = 0.0) -> MaterialParams:
+        """Read ``[mech.material]`` (SI units) from an :class:`mldpm_case.Section`;
+        ``b`` is the Biot coefficient of the case's ``[biot]`` table (one value for
+        both solvers).
 
         Required: ``rho_s``, ``E0``, ``alpha``; and ``sigma_t``, ``l_t``,
         ``r_st`` unless ``elastic_only = true``. The others default to the
@@ -231,12 +233,11 @@ class MaterialParams:
             k_t=opt("k_t", d.k_t, min=0.0, max=1.0),
             k_d=opt("k_d", d.k_d, min_exclusive=0.0, max=1.0e3),
             beta=opt("beta", d.beta, min=0.0, max=100.0),
-            b=opt("b", 0.0, min=0.0, max=1.0),
         )
         sec.reject_unknown()
         if vals["mu_inf"] > vals["mu_0"]:
             raise sec.error("mu_inf", f"must be <= mu_0 = {vals['mu_0']:g}, got {vals['mu_inf']:g}")
-        return cls(elastic_only=elastic_only, **vals)
+        return cls(elastic_only=elastic_only, b=float(b), **vals)
 
     # ------------------------------------------------------------------
     def to_array(self) -> np.ndarray:

@@ -192,8 +192,8 @@ class FakeSolver:
 def main(role, argv=None):
     import argparse
 
-    from ipc.case import Case
     from ipc.runner import main_guard, run_coupled, run_standalone
+    from mldpm_case import Case
 
     ap = argparse.ArgumentParser(prog=f"fake-{role}")
     ap.add_argument("case")

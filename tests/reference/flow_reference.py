@@ -98,15 +98,17 @@ TABLE1 = dict(rho_f=1000.0, mu_f=8.9e-4, K_f=2.15e9, kappa_0=1.97e-20, M_b=6.172
 
 
 def material_toml(**over) -> str:
-    """``[flow.material]`` lines of TABLE1 with overrides (``K_f=inf`` allowed)."""
+    """``[biot] b`` and the ``[flow.material]`` lines of TABLE1 with overrides
+    (``K_f=inf`` allowed)."""
     mat = {**TABLE1, **over}
-    return "[flow.material]\n" + "".join(
+    b = mat.pop("b")
+    return f"[biot]\nb = {float(b)!r}\n[flow.material]\n" + "".join(
         f"{k} = {'inf' if v == float('inf') else repr(float(v))}\n" for k, v in mat.items())
 
 
 def pressure_bcs(values: dict) -> str:
     """``[[flow.bc]]`` tables of constant Dirichlet pressures, ``{set name: p [Pa]}``."""
-    return "".join(f'[[flow.bc]]\nset = "{name}"\ntype = "pressure"\nvalue = {float(v)!r}\n'
+    return "".join(f'[[flow.bc]]\nset = "{name}"\nkind = "pressure"\nvalue = {float(v)!r}\n'
                    for name, v in values.items())
 
 
@@ -120,9 +122,9 @@ def prism_mesh_toml(size=(0.5, 0.1, 0.1), d_min=0.01, seed=1) -> str:
 def run_flow(text: str, mesh, out_dir=None):
     """Validate, run standalone over [coupling], return the finished FlowSolver."""
     from flow_solver.solver import FlowSolver
-    from ipc.case import Case
     from ipc.runner import run_standalone
     from ipc.schedule import Schedule
+    from mldpm_case import Case
 
     case = Case.from_text(text)
     schedule = Schedule.from_case(case)

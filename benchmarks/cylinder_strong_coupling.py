@@ -79,16 +79,16 @@ MESHES = {"ci": (0.030, 0.060), "case": None}
 def variant(name: str, **values) -> dict:
     """The data of the ``[sweep]`` variant of ``cases/<name>.toml`` with these values
     (floats compared to 1e-9)."""
-    for vals, data in sweep_variants(Case.load(REPO / "cases" / f"{name}.toml")):
+    for vals, vcase in sweep_variants(Case.load(REPO / "cases" / f"{name}.toml")):
         if all(math.isclose(vals[k], v, rel_tol=1e-9, abs_tol=1e-12) if isinstance(v, float)
                else vals[k] == v for k, v in values.items()):
-            return data
+            return vcase.data
     raise SystemExit(f"{name}: no [sweep] variant with {values}")
 
 
 def constants(data: dict) -> an.PoroelasticConstants:
     m, f = data["mech"]["material"], data["flow"]["material"]
-    return an.PoroelasticConstants.from_ldpm(m["E0"], m["alpha"], m["b"], f["M_b"],
+    return an.PoroelasticConstants.from_ldpm(m["E0"], m["alpha"], data["biot"]["b"], f["M_b"],
                                              f["kappa_0"], f["mu_f"])
 
 
@@ -114,7 +114,7 @@ def _bore(data: dict) -> tuple[dict, dict]:
 
 def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
     """The transient b = 1, nu = 0.2 cylinder; (case data, timing info)."""
-    data = variant("hollow_cylinder", **{"biot.b": 1.0, "flow.material.b": 1.0,
+    data = variant("hollow_cylinder", **{"biot.b": 1.0,
                                          "mech.material.alpha": an.alpha_from_poisson(0.2),
                                          "mesh.seed": a.seed})
     if MESHES[a.mesh]:
@@ -134,7 +134,7 @@ def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
         raise SystemExit(f"--rise {a.rise:g} s ends after the first output ({out_mech[0]:g} s)")
     ld, bc = _bore(data)
     ld["rise_time"] = a.rise
-    bc["t_ramp"] = a.rise * k_time
+    bc["rise_time"] = a.rise * k_time
     sync = np.linspace(0.0, a.t_sim, a.n_sync + 1)[1:]
     cp = data["coupling"]
     cp.pop("n_sync", None)
@@ -163,7 +163,7 @@ def hydrofrac_case(a, scheme: str) -> tuple[dict, dict]:
     cp.update(t_sim=cp["t_sim"] * f, n_sync=round(cp["n_sync"] * f * a.sync_factor),
               n_output=round(cp["n_output"] * f))
     ld.update(value=a.p_end, rise_time=ld["rise_time"] * f)
-    bc.update(value=a.p_end, t_ramp=bc["t_ramp"] * f)
+    bc.update(value=a.p_end, rise_time=bc["rise_time"] * f)
     if data["case"]["mode"] == "two-way":
         _set_scheme(data, scheme, a.extra)
     data["case"]["name"] = f"hf_strong_{scheme}"

@@ -47,7 +47,7 @@ def drained_factor(path: str) -> tuple[float, Setup]:
     data.pop("sweep", None)
     data.pop("post", None)
     data.setdefault("case", {})["mode"] = "mech"
-    data["mech"]["material"]["b"] = 0.0
+    data["biot"]["b"] = 0.0
     data["coupling"].update(t_sim=T_STATIC, n_sync=4)
     data["coupling"].pop("output_times", None)
     case = Case.from_text(tomlwrite.dumps(data), path)

@@ -49,14 +49,14 @@ def _flow_case(path: str, bcs: list[dict], coupling: dict | None = None) -> Case
 
 
 def main(path: str) -> None:
-    case = _flow_case(path, [{"set": "top", "type": "pressure", "value": P_STAR,
-                              "history": "ramp", "t_ramp": T_RAMP}])
+    case = _flow_case(path, [{"set": "top", "kind": "pressure", "value": P_STAR,
+                              "history": "ramp", "rise_time": T_RAMP}])
     mesh, _ = mesh_for_case(case)
     sch = Schedule.from_case(case)
     fs = FlowSolver(case, mesh, None, sch)
     fs.initialize()
-    m = case.data["flow"]["material"]
-    c = PoroelasticConstants(E=1.0, nu=0.0, b=0.0, M_b=m["M_b"], mobility=m["kappa_0"] / m["mu_f"])
+    m = fs.cfg.material
+    c = PoroelasticConstants(E=1.0, nu=0.0, b=0.0, M_b=m.M_b, mobility=m.kappa_0 / m.mu_f)
     nt = mesh.tets.n
     z = mesh.particles.coords[:, 2].max() - fs.geom.node_coords[:nt, 2]
     edges = np.linspace(0.0, 0.5, 11)
@@ -75,8 +75,8 @@ def main(path: str) -> None:
 
 
 def steady(path: str) -> None:
-    case = _flow_case(path, [{"set": "top", "type": "pressure", "value": P_STAR},
-                             {"set": "bottom", "type": "pressure", "value": 0.0}],
+    case = _flow_case(path, [{"set": "top", "kind": "pressure", "value": P_STAR},
+                             {"set": "bottom", "kind": "pressure", "value": 0.0}],
                       {"t_sim": 1.0, "n_sync": 20})
     mesh, _ = mesh_for_case(case)
     sch = Schedule.from_case(case)
@@ -84,11 +84,11 @@ def steady(path: str) -> None:
     fs.initialize()
     for k in range(1, sch.n_steps + 1):
         fs.advance_to(sch.time(k))
-    m = case.data["flow"]["material"]
+    m = fs.cfg.material
     x = mesh.particles.coords
     L = float(x[:, 2].max() - x[:, 2].min())
     area = float((x[:, 0].max() - x[:, 0].min()) * (x[:, 1].max() - x[:, 1].min()))
-    q_ref = m["kappa_0"] / m["mu_f"] * area * P_STAR / L
+    q_ref = m.kappa_0 / m.mu_f * area * P_STAR / L
     q = abs(fs.boundary_fluxes()["bottom"])
     nt = mesh.tets.n
     z = fs.geom.node_coords[:nt, 2]

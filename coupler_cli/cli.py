@@ -65,7 +65,6 @@ from ipc.schedule import Schedule
 from ipc.version import git_commit, package_version
 from mesh_gen.io import make_dirs
 from mldpm_case import ORDER, Case, CaseConfig, CaseError, read_config, read_sweep, registered
-from mldpm_case import writer as tomlwrite
 from mldpm_case.config import read_common
 
 from . import post as _post
@@ -830,7 +829,7 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
         cases.append((values, sub, vcase))
     _say(f"mldpm-run: sweep of {len(cases)} variants into {out}")
     # the sweep's own case, for mldpm-post (also after a partial sweep)
-    (out / "sweep_case.toml").write_text(case.text or tomlwrite.dumps(case.data))
+    (out / "sweep_case.toml").write_text(case.text)
     results, worst = [], EXIT_OK
     for i, (values, sub, vcase) in enumerate(cases):
         _say(f"--- variant {i + 1}/{len(cases)}: {values}")

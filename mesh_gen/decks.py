@@ -965,10 +965,10 @@ def delaunay_tets(coords: np.ndarray, node_sets: dict) -> np.ndarray:
     """Delaunay tets of ``coords`` [m, our frame] as for a generated mesh: for a
     hollow cylinder (an ``inner`` set about z) the tets with their centroid in
     the hole are removed, then surface slivers are peeled
-    (:func:`mesh_gen.build.peel_surface_slivers`)."""
+    (:func:`mesh_gen.tessellation.peel_surface_slivers`)."""
     from scipy.spatial import Delaunay
 
-    from mesh_gen.build import peel_surface_slivers
+    from mesh_gen.tessellation import peel_surface_slivers
 
     t = Delaunay(coords).simplices.astype(np.int64)
     if "inner" in node_sets:

@@ -132,7 +132,7 @@ def deck_content_digest(inp: Path) -> str:
 def _read_deck_params(case: Case, sec) -> DeckMeshParams:
     v = sec.get_str("deck")
     tets = sec.get_str("tets", "deck", choices=("deck", "delaunay"))
-    other = [k for k in sec.data if k not in ("deck", "tets")]
+    other = [k for k in sec.keys() if k not in ("deck", "tets")]
     if other:
         raise sec.error(other[0], "does not go with [mesh] deck (the deck fixes the whole mesh); "
                         "remove it, or remove deck to generate a mesh")

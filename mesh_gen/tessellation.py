@@ -509,3 +509,47 @@ def check_finite(mesh: Mesh) -> None:
                        ("flow element length", mesh.flow.length)):
         if arr.size and arr.min() <= 0.0:
             raise ValueError(f"non-positive {label} ({arr.min():g})")
+
+
+#: a tet below this fraction of the mean volume counts as a sliver [-]
+SLIVER_FRACTION = 1e-2
+
+
+def peel_surface_slivers(coords: np.ndarray, tets: np.ndarray, node_sets: dict,
+                         fraction: float = SLIVER_FRACTION, max_rounds: int = 20) -> np.ndarray:
+    """Remove thin tets that lie on a curved surface.
+
+    Delaunay joins four nodes of a curved wall (e.g. the outer cylinder) into a thin
+    tet between the chords. Such a tet has a face on the boundary, all four nodes in
+    one named surface set, and a volume below ``fraction`` of the mean; removing it
+    leaves the mesh conforming (its other faces become boundary faces, still made of
+    nodes of the same wall) and changes the volume only within the chordal
+    approximation. Repeated until no such tet is left. Interior slivers are never
+    removed (that would open a void); the random interior placement does not make them
+    in practice, and :func:`mesh_gen.tessellation.mesh_from_nodes` keeps every derived
+    quantity finite for any tet of positive volume.
+    """
+    if not node_sets:
+        return tets
+    n = coords.shape[0]
+    member = np.zeros((len(node_sets), n), dtype=bool)
+    for i, ids in enumerate(node_sets.values()):
+        member[i, ids] = True
+    for _ in range(max_rounds):
+        vol = np.abs(signed_tet_volume(coords[tets]))
+        thin = vol < fraction * vol.mean()
+        if not thin.any():
+            break
+        one_set = member[:, tets].all(axis=2).any(axis=0)  # (n_tets,)
+        cand = thin & one_set
+        if not cand.any():
+            break
+        faces = np.sort(tets[:, FACES], axis=2).reshape(-1, 3)
+        key = (faces[:, 0] * n + faces[:, 1]) * n + faces[:, 2]
+        _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+        on_boundary = (cnt[inv] == 1).reshape(-1, 4).any(axis=1)
+        drop = cand & on_boundary
+        if not drop.any():
+            break
+        tets = tets[~drop]
+    return tets

@@ -158,6 +158,10 @@ class Section:
     def has(self, key: str) -> bool:
         return key in self.data
 
+    def keys(self) -> list[str]:
+        """The keys the case gives in this table (read or not)."""
+        return list(self.data)
+
     def raw(self, key: str, default: Any = _MISSING) -> Any:
         self._read.add(key)
         if key not in self.data:

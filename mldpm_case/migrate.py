@@ -58,6 +58,8 @@ def migrate_text(text: str) -> tuple[str, list[str]]:
             notes.append(f"[{table}] type -> kind")
             continue
         if key == "t_ramp":
+            # keep a trailing comment in its column: the new key is 3 characters longer
+            rest = re.sub(r"^(\S+)( {4,})#", lambda m: m.group(1) + m.group(2)[3:] + "#", rest)
             new = f"{ind}rise_time{eq}{rest}"
             out.append(new + ("\n" if ln.endswith("\n") else ""))
             notes.append(f"[{table}] t_ramp -> rise_time")

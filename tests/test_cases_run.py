@@ -138,7 +138,7 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     ld.update(value=HF_P_END, rise_time=ld["rise_time"] * f)
     bore = data["flow"]["bc"][0]
     assert bore["set"] == "inner"
-    bore.update(value=HF_P_END, t_ramp=bore["t_ramp"] * f)
+    bore.update(value=HF_P_END, rise_time=bore["rise_time"] * f)
     data["case"]["name"] = "ci_hydrofrac"  # wall 12-23 s here (mesh included)
     out, wall = run_case(tmp_path, "hydrofrac", data)
     e = json.loads((out / "errors.json").read_text())

@@ -26,6 +26,7 @@ import numpy as np
 
 from ipc.progress import Progress
 from ipc.schedule import Schedule
+from mldpm_case import register_section
 
 KNOBS = {
     "n_tets": 10, "n_facets": 120, "n_particles": 20, "n_flow_elements": 15,
@@ -52,6 +53,15 @@ def validate_case(case):
     sec.reject_unknown()
     Schedule.from_case(case)
     return out
+
+
+def _read_section(case, sections):
+    return validate_case(case)
+
+
+# the orchestrator imports a launch module it is given (--mech-module), so [fake] is
+# validated with the other sections before anything starts
+register_section("fake", _read_section)
 
 
 class FakeSolver:

@@ -23,12 +23,12 @@ from test_mech_case import GOOD, MESH  # noqa: E402
 
 from flow_solver import FlowSolver  # noqa: E402
 from flow_solver.synthetic import structured_lattice  # noqa: E402
-from ipc.case import Case  # noqa: E402
 from ipc.runner import run_standalone  # noqa: E402
 from mech_solver.cli import run as run_mech  # noqa: E402
 from mesh_gen.build import build_mesh  # noqa: E402
 from mesh_gen.io import write_mesh  # noqa: E402
 from mesh_gen.xdmf import write_xdmf  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 MECH_CASE = MESH + GOOD.replace("t_sim = 2.0e-5", "t_sim = 1.5e-5").replace(
     "n_sync = 2\nn_output = 2", "n_sync = 3\nn_output = 3")

@@ -55,7 +55,7 @@ def build_mesh(case: CaseConfig | Case, progress: Progress | None = None) -> Mes
     case = as_config(case, ("mesh",))
     params = require(case, "mesh", "the mesh generator")
     if isinstance(params, DeckMeshParams):  # [mesh] deck = "...": import, do not generate
-        from mesh_gen.decks import import_deck
+        from mesh_gen.deck_import import import_deck
 
         (progress or _quiet)(f"importing deck {params.deck}")
         return import_deck(params.deck, params=params)

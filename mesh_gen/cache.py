@@ -59,7 +59,7 @@ def mesh_for_case(case: CaseConfig | Case, cache_dir: str | Path | None = None,
         except MeshFileError as exc:  # damaged, edited or of another version: make it anew
             print(f"note: rebuilding the cached mesh: {exc}", file=sys.stderr, flush=True)
     if isinstance(params, DeckMeshParams):
-        from mesh_gen.decks import import_deck
+        from mesh_gen.deck_import import import_deck
 
         if progress:
             progress(f"importing deck {params.deck}")

@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mesh_gen.decks import DeckError, _err, _float, _int, _read_lines
+from mesh_gen.deck_reader import DeckError, deck_error, parse_float, parse_int, read_lines
 
 #: local node pairs of the 12 facets of a tet, in the preprocessor's order
 EDGE_A = np.array([0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2])
@@ -57,18 +57,18 @@ def preprocessor_files(directory, geo_name: str) -> dict[str, Path]:
 
 def _table(path, ncol: int, what: str, kind=float) -> tuple[np.ndarray, list[int]]:
     rows, where = [], []
-    conv = _float if kind is float else _int
-    for i, raw in enumerate(_read_lines(path), start=1):
+    conv = parse_float if kind is float else parse_int
+    for i, raw in enumerate(read_lines(path), start=1):
         s = raw.strip()
         if not s or s.startswith("//") or s.startswith("#"):
             continue
         toks = s.split()
         if len(toks) != ncol:
-            raise _err(path, i, f"expected {what} ({ncol} fields), got {len(toks)} fields")
+            raise deck_error(path, i, f"expected {what} ({ncol} fields), got {len(toks)} fields")
         rows.append([conv(t, path, i, what) for t in toks])
         where.append(i)
     if not rows:
-        raise _err(path, None, f"expected lines of {what}, found none")
+        raise deck_error(path, None, f"expected lines of {what}, found none")
     return np.asarray(rows, dtype=np.float64 if kind is float else np.int64), where
 
 
@@ -106,29 +106,29 @@ def read_preprocessor(directory, geo_name: str, unit: str = "mm", node_sets=None
     bad = np.flatnonzero(((tets < 0) | (tets >= len(xyz))).any(axis=1))
     if bad.size:
         k = int(bad[0])
-        raise _err(f["tets"], where[k], f"expected node ids in 0..{len(xyz) - 1}, got "
+        raise deck_error(f["tets"], where[k], f"expected node ids in 0..{len(xyz) - 1}, got "
                    f"{tets[k].tolist()}")
     if not f["particles"].is_file():
         raise DeckError(f"{f['particles']}: expected the particles file (diameters), not found")
     par, pwhere = _table(f["particles"], 5, "'n x y z d'")
     if len(par) != len(xyz):
-        raise _err(f["particles"], pwhere[-1], f"expected {len(xyz)} particles (as "
+        raise deck_error(f["particles"], pwhere[-1], f"expected {len(xyz)} particles (as "
                    f"{f['nodes'].name}), got {len(par)}")
     ids = par[:, 0]
     bad = np.flatnonzero(ids != np.arange(len(ids)))
     if bad.size:
         k = int(bad[0])
-        raise _err(f["particles"], pwhere[k], f"expected particle number {k} (zero-based, "
+        raise deck_error(f["particles"], pwhere[k], f"expected particle number {k} (zero-based, "
                    f"consecutive), got {ids[k]:g}")
     tol = 1e-9 * max(1.0, float(np.abs(xyz).max()))
     off = np.flatnonzero(np.abs(par[:, 1:4] - xyz).max(axis=1) > tol)
     if off.size:
         k = int(off[0])
-        raise _err(f["particles"], pwhere[k], f"expected particle {k} at node {k} of "
+        raise deck_error(f["particles"], pwhere[k], f"expected particle {k} at node {k} of "
                    f"{f['nodes'].name} {xyz[k].tolist()}, got {par[k, 1:4].tolist()}")
     if np.any(par[:, 4] < 0):
         k = int(np.flatnonzero(par[:, 4] < 0)[0])
-        raise _err(f["particles"], pwhere[k], f"expected a diameter >= 0, got {par[k, 4]}")
+        raise deck_error(f["particles"], pwhere[k], f"expected a diameter >= 0, got {par[k, 4]}")
     meta = {"source": "ldpm-preprocessor", "files": str(Path(directory).resolve()),
             "geo_name": geo_name, "unit": unit}
     return mesh_from_nodes(xyz * L, par[:, 4] * L, tets=tets, node_sets=node_sets,
@@ -151,7 +151,7 @@ def read_facets(directory, geo_name: str, unit: str = "mm") -> dict[str, np.ndar
     bad = np.flatnonzero(((vid < 0) | (vid >= len(verts))).any(axis=1))
     if bad.size:
         k = int(bad[0])
-        raise _err(f["facets"], where[k], f"expected vertex ids in 0..{len(verts) - 1}, got "
+        raise deck_error(f["facets"], where[k], f"expected vertex ids in 0..{len(verts) - 1}, got "
                    f"{vid[k].tolist()}")
     return {
         "tet": fac[:, 0].astype(np.int64),

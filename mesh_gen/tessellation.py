@@ -40,6 +40,7 @@ compacted; ``metadata["dropped_tets"]``, ``metadata["dropped_nodes"]`` say how m
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import Delaunay
@@ -291,24 +292,51 @@ def mesh_from_nodes(
     return _build(coords, diameter, tet_nodes, node_sets_out, meta)
 
 
-def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
-    n_nodes = coords.shape[0]
-    n_tets = tet_nodes.shape[0]
-    radius = 0.5 * diameter
-    x = coords[tet_nodes]  # (nt, 4, 3)
-    tet_volume = signed_tet_volume(x)
+@dataclass(frozen=True)
+class _FaceTable:
+    """The unique faces of a tetrahedralization (sorted node triples) and their points."""
 
-    # --- edge points, computed in global id order so both tets of an edge agree bitwise
+    #: (n_faces, 3) sorted node ids
+    nodes: np.ndarray
+    #: (n_faces,) first occurrence in the (4 n_tets) face list; (4 n_tets,) unique id of
+    #: each occurrence; (n_faces,) occurrences (1: boundary, 2: interior)
+    first: np.ndarray
+    inverse: np.ndarray
+    counts: np.ndarray
+    #: (n_faces, 3) the three corners [m]
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    #: (n_faces, 3) face points and centroids [m]
+    point: np.ndarray
+    centroid: np.ndarray
+    #: (n_faces, 3) unit normals of (b - a) x (c - a) [-]; (n_faces,) areas [m^2]
+    normal: np.ndarray
+    area: np.ndarray
+
+
+def _edge_point_fn(coords, radius):
+    """Edge points computed in global id order, so that both tets of an edge agree bitwise."""
     def global_edge_points(ia, ib):
         lo = np.minimum(ia, ib)
         hi = np.maximum(ia, ib)
         return edge_points(coords[lo], coords[hi], radius[lo], radius[hi])
 
-    edge_pt = np.empty((n_tets, 6, 3))
+    return global_edge_points
+
+
+def _tet_edge_points(tet_nodes, global_edge_points) -> np.ndarray:
+    """(n_tets, 6, 3) the edge point of each tet edge [m]."""
+    edge_pt = np.empty((tet_nodes.shape[0], 6, 3))
     for e, (a, b) in enumerate(EDGES):
         edge_pt[:, e] = global_edge_points(tet_nodes[:, a], tet_nodes[:, b])
+    return edge_pt
 
-    # --- unique faces (sorted node triples)
+
+def _unique_faces(coords, tet_nodes, global_edge_points) -> tuple[_FaceTable, int]:
+    """The unique faces and their face points (lines vertex -> opposite edge point);
+    also the number of face points clamped into their face."""
+    n_nodes = coords.shape[0]
     all_faces = np.sort(tet_nodes[:, FACES], axis=2).reshape(-1, 3)  # (4 nt, 3)
     key = (all_faces[:, 0] * n_nodes + all_faces[:, 1]) * n_nodes + all_faces[:, 2]
     _, first, inverse, counts = np.unique(key, return_index=True, return_inverse=True,
@@ -316,7 +344,6 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     if np.any(counts > 2):
         raise ValueError("non-manifold tetrahedralization: a face is shared by more than 2 tets")
     uf = all_faces[first]  # (nf, 3) sorted node ids
-    n_faces = uf.shape[0]
     fa, fb, fc = (coords[uf[:, i]] for i in range(3))
     # lines: vertex -> edge point of the opposite edge
     e_bc = global_edge_points(uf[:, 1], uf[:, 2])
@@ -327,15 +354,22 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     face_centroid = (fa + fb + fc) / 3.0
     face_pt, clamped_f = _clamp_toward(face_pt, _face_barycentric(face_pt, fa, fb, fc),
                                        face_centroid)
-    face_of_tet = inverse.reshape(n_tets, 4)  # unique face id of local face k
-    fp_tet = face_pt[face_of_tet]  # (nt, 4, 3)
+    normal, twice_a0 = _unit(np.cross(fb - fa, fc - fa))
+    return _FaceTable(nodes=uf, first=first, inverse=inverse, counts=counts, a=fa, b=fb, c=fc,
+                      point=face_pt, centroid=face_centroid, normal=normal,
+                      area=0.5 * twice_a0), int(clamped_f.sum())
 
-    # --- tet points: lines face point k -> node k
+
+def _tet_points(x, fp_tet) -> tuple[np.ndarray, int]:
+    """(n_tets, 3) tet points (lines face point k -> node k) and the number clamped."""
     tet_pt = _least_squares_point(fp_tet, x)
     tet_pt, clamped_t = _clamp_toward(tet_pt, _tet_barycentric(tet_pt, x), x.mean(axis=1))
-    meta["clamped"] = {"face_points": int(clamped_f.sum()), "tet_points": int(clamped_t.sum())}
+    return tet_pt, int(clamped_t.sum())
 
-    # --- facets
+
+def _facets(coords, tet_nodes, tet_pt, edge_pt, fp_tet) -> Facets:
+    """The 12 facets of every tet: triangles (tet point, edge point, face point)."""
+    n_tets = tet_nodes.shape[0]
     facet_I = tet_nodes[:, FACET_ENDS[:, 0]].reshape(-1)
     facet_J = tet_nodes[:, FACET_ENDS[:, 1]].reshape(-1)
     v_n = np.repeat(tet_pt, 12, axis=0)
@@ -353,7 +387,7 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     plane_normal[degenerate] = normal[degenerate]
     projected = area * np.abs(np.einsum("ni,ni->n", plane_normal, normal))
     m_vec, l_vec = _orthonormal_pair(normal)
-    facets = Facets(
+    return Facets(
         particles=np.stack([facet_I, facet_J], axis=1),
         tet=np.repeat(np.arange(n_tets, dtype=INDEX), 12),
         vertices=vertices,
@@ -367,11 +401,16 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
         edge_length=edge_len,
     )
 
-    # --- cells: sub-tets (x_P, N, E, F) for both particles of every facet
+
+def _cells(coords, diameter, facets: Facets) -> Particles:
+    """Particles with their cells: sub-tets (x_P, N, E, F) for both particles of every
+    facet (volume, centroid offset and second moment)."""
+    n_nodes = coords.shape[0]
+    v_n, v_e, v_f = facets.vertices[:, 0], facets.vertices[:, 1], facets.vertices[:, 2]
     cell_volume = np.zeros(n_nodes)
     first_moment = np.zeros((n_nodes, 3))
     second = np.zeros((n_nodes, 3, 3))
-    for owner in (facet_I, facet_J):
+    for owner in (facets.particles[:, 0], facets.particles[:, 1]):
         xp = coords[owner]
         y = np.stack([np.zeros_like(xp), v_n - xp, v_e - xp, v_f - xp], axis=1)
         sv = np.abs(_tet_volume4(y[:, 0], y[:, 1], y[:, 2], y[:, 3]))
@@ -385,37 +424,50 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
                 second[:, i, j] += np.bincount(owner, weights=sm[:, i, j], minlength=n_nodes)
     if np.any(cell_volume <= 0.0):
         raise ValueError("a node has an empty cell")
-    particles = Particles(
+    return Particles(
         coords=coords,
         diameter=diameter,
         cell_volume=cell_volume,
         cell_centroid_offset=first_moment / cell_volume[:, None],
         cell_second_moment=second,
     )
-    tets = Tets(nodes=tet_nodes, volume=tet_volume, tet_point=tet_pt)
 
-    # --- face geometry per tet face (normal pointing out of the tet)
-    occ_tet = np.repeat(np.arange(n_tets, dtype=INDEX), 4)
-    occ_k = np.tile(np.arange(4, dtype=INDEX), n_tets)
-    fn_raw = np.cross(fb - fa, fc - fa)
-    uf_normal, twice_a0 = _unit(fn_raw)
-    uf_area = 0.5 * twice_a0
 
-    # --- boundary faces
-    bnd = np.nonzero(counts == 1)[0]
-    b_occ = first[bnd]
+def _occurrences(n_tets: int) -> tuple[np.ndarray, np.ndarray]:
+    """(tet, local face k) of each of the 4 n_tets face occurrences."""
+    return (np.repeat(np.arange(n_tets, dtype=INDEX), 4),
+            np.tile(np.arange(4, dtype=INDEX), n_tets))
+
+
+def _boundary_faces(coords, tet_nodes, faces: _FaceTable) -> BoundaryFaces:
+    """The faces of one tet, their normals pointing out of it."""
+    occ_tet, occ_k = _occurrences(tet_nodes.shape[0])
+    bnd = np.nonzero(faces.counts == 1)[0]
+    b_occ = faces.first[bnd]
     b_tet = occ_tet[b_occ]
     b_k = occ_k[b_occ]
-    b_normal = uf_normal[bnd].copy()
+    b_normal = faces.normal[bnd].copy()
     opposite = coords[tet_nodes[b_tet, b_k]]
-    flip = np.einsum("ni,ni->n", b_normal, fa[bnd] - opposite) < 0.0
+    flip = np.einsum("ni,ni->n", b_normal, faces.a[bnd] - opposite) < 0.0
     b_normal[flip] *= -1.0
-    bfaces = BoundaryFaces(nodes=uf[bnd], tet=b_tet, area=uf_area[bnd], normal=b_normal,
-                           centroid=face_centroid[bnd])
+    return BoundaryFaces(nodes=faces.nodes[bnd], tet=b_tet, area=faces.area[bnd],
+                         normal=b_normal, centroid=faces.centroid[bnd])
 
-    # --- flow lattice: interior elements
+
+def _flow_lattice(n_nodes, tet_nodes, tet_pt, facets: Facets, faces: _FaceTable,
+                  bfaces: BoundaryFaces) -> FlowLattice:
+    """The dual flow lattice: one element per interior face (tet point to tet point)
+    and one boundary-layer element per boundary face (tet point to its face)."""
+    n_tets = tet_nodes.shape[0]
+    occ_tet, occ_k = _occurrences(n_tets)
+    v_e = facets.vertices[:, 1]
+    counts, inverse = faces.counts, faces.inverse
+    bnd = np.nonzero(counts == 1)[0]
+    b_k = occ_k[faces.first[bnd]]
+    b_tet, b_normal = bfaces.tet, bfaces.normal
+    # interior elements
     order = np.argsort(inverse, kind="stable")
-    starts = np.zeros(n_faces + 1, dtype=INDEX)
+    starts = np.zeros(faces.nodes.shape[0] + 1, dtype=INDEX)
     starts[1:] = np.cumsum(counts)
     inner = np.nonzero(counts == 2)[0]
     o1 = order[starts[inner]]
@@ -423,13 +475,13 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     t1, k1, t2, k2 = occ_tet[o1], occ_k[o1], occ_tet[o2], occ_k[o2]
     n1, n2 = tet_pt[t1], tet_pt[t2]
     e_dir, length = _unit(n2 - n1)
-    fnrm = uf_normal[inner].copy()
+    fnrm = faces.normal[inner].copy()
     dots = np.einsum("ni,ni->n", fnrm, e_dir)
     fnrm[dots < 0.0] *= -1.0
     cos = np.abs(dots)
-    a0 = uf_area[inner]
-    h1 = np.abs(np.einsum("ni,ni->n", fa[inner] - n1, fnrm))
-    h2 = np.abs(np.einsum("ni,ni->n", fa[inner] - n2, fnrm))
+    a0 = faces.area[inner]
+    h1 = np.abs(np.einsum("ni,ni->n", faces.a[inner] - n1, fnrm))
+    h2 = np.abs(np.einsum("ni,ni->n", faces.a[inner] - n2, fnrm))
     safe_cos = np.where(cos > 0.0, cos, 1.0)
     l1, l2 = h1 / safe_cos, h2 / safe_cos
     area_proj = a0 * cos
@@ -442,16 +494,16 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
         srt = np.argsort(ekey, axis=1)
         loc = np.take_along_axis(loc, srt, axis=1)
         fid = 12 * t[:, None] + loc
-        lf = np.linalg.norm(v_e[fid] - face_pt[face_ids][:, None, :], axis=2)
+        lf = np.linalg.norm(v_e[fid] - faces.point[face_ids][:, None, :], axis=2)
         return fid, lf
 
     f1, lf1 = side_facets(t1, k1, inner)
     f2, lf2 = side_facets(t2, k2, inner)
 
-    # --- boundary-layer elements
+    # boundary-layer elements
     nb = bnd.size
     bn = tet_pt[b_tet]
-    hb = np.einsum("ni,ni->n", fa[bnd] - bn, b_normal)  # > 0: tet point is inside
+    hb = np.einsum("ni,ni->n", faces.a[bnd] - bn, b_normal)  # > 0: tet point is inside
     b_node = bn + hb[:, None] * b_normal
     fb1, lfb1 = side_facets(b_tet, b_k, bnd)
 
@@ -463,25 +515,30 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     flen = np.zeros((n_in + nb, 2, 3))
     flen[:n_in, 0], flen[:n_in, 1], flen[n_in:, 0] = lf1, lf2, lfb1
     hb_abs = np.abs(hb)
-    flow = FlowLattice(
+    b_area = faces.area[bnd]
+    return FlowLattice(
         node_coords=np.concatenate([tet_pt, b_node]),
         nodes=nodes_el,
         boundary_face=np.concatenate([np.full(n_in, -1, dtype=INDEX),
                                       np.arange(nb, dtype=INDEX)]),
-        face_area=np.concatenate([a0, uf_area[bnd]]),
+        face_area=np.concatenate([a0, b_area]),
         face_normal=np.concatenate([fnrm, b_normal]),
         direction=np.concatenate([e_dir, b_normal]),
         length=np.concatenate([length, hb_abs]),
-        area=np.concatenate([area_proj, uf_area[bnd]]),
+        area=np.concatenate([area_proj, b_area]),
         half_length=np.concatenate([np.stack([l1, l2], axis=1),
                                     np.stack([hb_abs, np.zeros(nb)], axis=1)]),
         volume=np.concatenate([np.stack([area_proj * l1 / 3.0, area_proj * l2 / 3.0], axis=1),
-                               np.stack([uf_area[bnd] * hb_abs / 3.0, np.zeros(nb)], axis=1)]),
+                               np.stack([b_area * hb_abs / 3.0, np.zeros(nb)], axis=1)]),
         facets=facets_el,
         facet_length=flen,
     )
 
-    # --- face sets
+
+def _face_sets(n_nodes, node_sets, bfaces: BoundaryFaces) -> tuple[dict, int]:
+    """Boundary faces whose three nodes are in a node set, per set; and how many boundary
+    faces are in no set."""
+    nb = bfaces.nodes.shape[0]
     face_sets = {}
     assigned = np.zeros(nb, dtype=bool)
     for name, ids in node_sets.items():
@@ -490,8 +547,26 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
         inset = member[bfaces.nodes].all(axis=1)
         assigned |= inset
         face_sets[name] = np.nonzero(inset)[0].astype(INDEX)
-    meta["unassigned_boundary_faces"] = int((~assigned).sum()) if node_sets else nb
+    return face_sets, int((~assigned).sum()) if node_sets else nb
 
+
+def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
+    """The mesh of a tetrahedralization, stage by stage: edge points, faces and face
+    points, tet points, facets, cells, boundary faces, flow lattice, face sets."""
+    x = coords[tet_nodes]  # (nt, 4, 3)
+    global_edge_points = _edge_point_fn(coords, 0.5 * diameter)
+    edge_pt = _tet_edge_points(tet_nodes, global_edge_points)
+    faces, clamped_f = _unique_faces(coords, tet_nodes, global_edge_points)
+    fp_tet = faces.point[faces.inverse.reshape(-1, 4)]  # (nt, 4, 3) face point of face k
+    tet_pt, clamped_t = _tet_points(x, fp_tet)
+    meta["clamped"] = {"face_points": clamped_f, "tet_points": clamped_t}
+    facets = _facets(coords, tet_nodes, tet_pt, edge_pt, fp_tet)
+    particles = _cells(coords, diameter, facets)
+    tets = Tets(nodes=tet_nodes, volume=signed_tet_volume(x), tet_point=tet_pt)
+    bfaces = _boundary_faces(coords, tet_nodes, faces)
+    flow = _flow_lattice(coords.shape[0], tet_nodes, tet_pt, facets, faces, bfaces)
+    face_sets, meta["unassigned_boundary_faces"] = _face_sets(coords.shape[0], node_sets,
+                                                              bfaces)
     mesh = Mesh(particles=particles, tets=tets, facets=facets, boundary_faces=bfaces, flow=flow,
                 node_sets=node_sets, face_sets=face_sets, metadata=meta,
                 fingerprint=fingerprint_arrays(coords, diameter, tet_nodes))

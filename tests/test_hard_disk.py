@@ -30,7 +30,7 @@ def _enospc(*args, **kwargs):
 def test_summary_write_that_fails_keeps_the_previous_summary_whole(tmp_path, monkeypatch):
     path = tmp_path / "summary.json"
     cli.write_atomic(path, '{"status": "ok"}\n')
-    monkeypatch.setattr(cli.os, "fsync", _enospc)
+    monkeypatch.setattr(os, "fsync", _enospc)
     with pytest.raises(OSError):
         cli.write_atomic(path, '{"status": "new"}\n')
     assert json.loads(path.read_text()) == {"status": "ok"}
@@ -43,7 +43,7 @@ def test_run_with_enospc_everywhere_ends_cleanly(tmp_path, monkeypatch, capsys):
     from pathlib import Path as P
 
     monkeypatch.setattr(P, "write_text", _enospc)
-    monkeypatch.setattr(cli.os, "fsync", _enospc)
+    monkeypatch.setattr(os, "fsync", _enospc)
     monkeypatch.syspath_prepend(str(HERE))
     from mldpm_case import Case
 

@@ -15,14 +15,14 @@ import sys
 
 import pytest
 
-from coupler_cli import cli
+from coupler_cli import cli, supervisor
 from mldpm_case import CaseError
 
 TRIALS = 150
 
 
 def _worker(out, barrier, results):
-    cli._say = lambda msg: None  # the take-over notes
+    supervisor._say = lambda msg: None  # the take-over notes
     lock = out / cli.LOCK_NAME
     while True:
         barrier.wait()  # start
@@ -86,7 +86,7 @@ def test_a_lock_is_never_seen_without_its_pid(tmp_path, monkeypatch):
         real_replace(src, dst)
         seen.append((out / cli.LOCK_NAME).read_text())
 
-    monkeypatch.setattr(cli.os, "replace", replace)
+    monkeypatch.setattr(os, "replace", replace)
     lock = cli.claim_out_dir(out)
     assert seen == [False, str(os.getpid())]
     assert lock.read_text() == str(os.getpid())

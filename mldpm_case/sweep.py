@@ -8,13 +8,12 @@
     "biot.b" = [0.5, 1.0]
 
 A sweep varies the document, so it lives with the document: each variant is the
-case without ``[sweep]`` and with the listed keys set, written as TOML text and read
-again like any case file.
+case's own text (its comments kept, :func:`mldpm_case.writer.edit`) without
+``[sweep]`` and with the listed keys set, read again like any case file.
 """
 
 from __future__ import annotations
 
-import copy
 import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -48,14 +47,6 @@ def _get_dotted(data: dict, dotted: str):
     return node
 
 
-def _set_dotted(data: dict, dotted: str, value) -> None:
-    parts = dotted.split(".")
-    node = data
-    for part in parts[:-1]:
-        node = node[part]
-    node[parts[-1]] = value
-
-
 def read_sweep(case: Case, sections: Mapping[str, Any] | None = None) -> Sweep:
     """The variants of ``case``'s ``[sweep]`` table (keys checked to exist)."""
     sec = case.section("sweep")
@@ -80,13 +71,12 @@ def read_sweep(case: Case, sections: Mapping[str, Any] | None = None) -> Sweep:
         combos = list(zip(*lists, strict=True))
     else:
         combos = list(itertools.product(*lists))
+    # each variant is the case's own text, comments kept, with the swept keys set
+    text = case.text or writer.dumps(case.data)
     out = []
     for combo in combos:
-        data = copy.deepcopy({k: v for k, v in case.data.items() if k != "sweep"})
         values = dict(zip(keys, combo, strict=True))
-        for k, v in values.items():
-            _set_dotted(data, k, v)
-        out.append(Variant(values=values, text=writer.dumps(data)))
+        out.append(Variant(values=values, text=writer.edit(text, values, drop=("sweep",))))
     return Sweep(mode=how, variants=tuple(out))
 
 

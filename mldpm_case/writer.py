@@ -1,124 +1,126 @@
-"""A small TOML writer for plain case data (sweep variants, imported decks, tests).
+"""TOML text of case documents, through tomlkit (a kept, comment-preserving library).
 
-Only what case files hold: tables, arrays of tables, strings, bools, ints,
-floats, and (nested) lists of those. ``tomllib.loads(dumps(d)) == d``.
+- :func:`dumps`: plain data (tables, arrays of tables, numbers, strings, booleans,
+  lists) as TOML; ``tomllib.loads(dumps(d)) == d``;
+- :func:`edit`: a case's own text with some dotted keys set and some tables removed,
+  its comments and layout kept (the variants of a ``[sweep]``);
+- :func:`dumps_commented`: a new document whose tables carry ``"#"`` entries as
+  comment lines (the case file of an imported deck, :mod:`mldpm_case.deck`).
 """
 
 from __future__ import annotations
 
-import math
-import re
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
-
-_BARE = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _key(k: str) -> str:
-    return k if _BARE.match(k) else _str(k)
+import tomlkit
+from tomlkit.items import Table
 
 
-def _str(s: str) -> str:
-    out = s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
-    out = "".join(c if ord(c) >= 0x20 or c in "\\" else f"\\u{ord(c):04x}" for c in out)
-    return f'"{out}"'
+def dumps(data: Mapping[str, Any]) -> str:
+    """``data`` as TOML text."""
+    text = tomlkit.dumps(_plain(data))
+    return text if text.endswith("\n") else text + "\n"
 
 
-def _value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return _str(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+def edit(text: str, values: Mapping[str, Any], drop: tuple[str, ...] = ()) -> str:
+    """``text`` with each dotted key of ``values`` set (the key must exist) and the
+    top-level tables in ``drop`` removed; every comment is kept."""
+    doc = tomlkit.parse(text)
+    for name in drop:
+        if name in doc:
+            del doc[name]
+    for dotted, value in values.items():
+        *parents, last = dotted.split(".")
+        node = doc
+        for part in parents:
+            node = node[part]
+        node[last] = _plain(value)
+    return tomlkit.dumps(doc)
+
+
+def _plain(v):
+    """Python/numpy values as the plain types TOML knows (numbers to 15 digits are
+    the caller's business: numpy scalars become Python ones, arrays lists)."""
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.bool_):
+        return bool(v)
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return float(v)
+    return v
+
+
+def _number(v):
+    """A deck value for the case: the unit conversion's last-bit noise dropped (15 digits)."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(f"{float(v):.15g}")
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_number(x) for x in v]
+    return v
+
+
+def _comments(table: Table, notes) -> None:
+    for c in notes if isinstance(notes, list) else [notes]:
+        table.add(tomlkit.comment(str(c)))
+
+
+def _value(v):
+    v = _number(v)
+    if isinstance(v, list) and len(v) > 8:
+        arr = tomlkit.array()
+        arr.extend(v)
+        return arr.multiline(True)
+    return v
+
+
+def _fill(table, data: Mapping[str, Any]) -> None:
+    """Scalars and comments first, then sub-tables, then arrays of tables (TOML's order)."""
+    if "#" in data and data["#"]:
+        _comments(table, data["#"])
+    for k, v in data.items():
+        if k == "#" or isinstance(v, Mapping) or _is_table_array(v):
+            continue
+        table.add(k, _value(v))
+    for k, v in data.items():
+        if k != "#" and isinstance(v, Mapping):
+            sub = tomlkit.table(is_super_table=not _has_scalars(v))
+            _fill(sub, v)
+            table.add(k, sub)
+    for k, v in data.items():
+        if k != "#" and _is_table_array(v):
+            aot = tomlkit.aot()
+            for item in v:
+                t = tomlkit.table()
+                _fill(t, item)
+                aot.append(t)
+            table.add(k, aot)
 
 
 def _is_table_array(v) -> bool:
-    return isinstance(v, list) and len(v) > 0 and all(isinstance(x, dict) for x in v)
+    return isinstance(v, list) and len(v) > 0 and all(isinstance(x, Mapping) for x in v)
 
 
-def dumps(data: dict) -> str:
-    lines: list[str] = []
-    _table(data, [], lines)
-    return "\n".join(lines).lstrip("\n") + "\n"
+def _has_scalars(d: Mapping[str, Any]) -> bool:
+    return any(k == "#" or not (isinstance(v, Mapping) or _is_table_array(v))
+               for k, v in d.items())
 
 
-def _table(d: dict, path: list[str], lines: list[str]) -> None:
-    scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and not _is_table_array(v)}
-    for k, v in scalars.items():
-        lines.append(f"{_key(k)} = {_value(v)}")
-    for k, v in d.items():
-        if isinstance(v, dict):
-            sub = path + [k]
-            lines.append("")
-            lines.append("[" + ".".join(_key(p) for p in sub) + "]")
-            _table(v, sub, lines)
-        elif _is_table_array(v):
-            sub = path + [k]
-            for item in v:
-                lines.append("")
-                lines.append("[[" + ".".join(_key(p) for p in sub) + "]]")
-                _table(item, sub, lines)
-
-
-def dumps_commented(doc: dict, header: str = "") -> str:
+def dumps_commented(doc: Mapping[str, Any], header: str = "") -> str:
     """TOML of a case document whose tables may hold ``"#"``: comment lines (a string or a
-    list) written under the table header; numbers, strings, booleans and flat lists."""
-    out: list[str] = [header] if header else []
-
-    def val(v) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, np.integer)):
-            return str(int(v))
-        if isinstance(v, (float, np.floating)):
-            r = repr(float(f"{float(v):.15g}"))  # drop the unit conversion's last-bit noise
-            return r if ("." in r or "e" in r or "n" in r) else r + ".0"
-        if isinstance(v, str):
-            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-        if isinstance(v, (list, tuple, np.ndarray)):
-            items = [val(x) for x in v]
-            if len(items) <= 8:
-                return "[" + ", ".join(items) + "]"
-            rows = [", ".join(items[i:i + 6]) for i in range(0, len(items), 6)]
-            return "[\n    " + ",\n    ".join(rows) + ",\n]"
-        raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-    def emit(table: dict, prefix: str) -> None:
-        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)
-                   and not (isinstance(v, list) and v and isinstance(v[0], dict))}
-        comments = table.get("#", None)
-        if prefix and (scalars or not any(isinstance(v, dict) for v in table.values())):
-            out.append(f"\n[{prefix}]")
-        if comments:
-            out.extend(f"# {c}" for c in (comments if isinstance(comments, list) else [comments]))
-        for k, v in scalars.items():
-            if k != "#":
-                out.append(f"{k} = {val(v)}")
-        for k, v in table.items():
-            if isinstance(v, dict):
-                emit(v, f"{prefix}.{k}" if prefix else k)
-        for k, v in table.items():
-            if isinstance(v, list) and v and isinstance(v[0], dict):
-                name = f"{prefix}.{k}" if prefix else k
-                for item in v:
-                    out.append(f"\n[[{name}]]")
-                    for kk, vv in item.items():
-                        if kk == "#":
-                            out.append(f"# {vv}")
-                        else:
-                            out.append(f"{kk} = {val(vv)}")
-
-    emit(doc, "")
-    return "\n".join(out).lstrip("\n") + "\n"
+    list) written under the table header; numbers to 15 significant digits."""
+    out = tomlkit.document()
+    for line in header.splitlines():
+        out.add(tomlkit.comment(line.removeprefix("#").strip()))
+    _fill(out, doc)
+    text = tomlkit.dumps(out)
+    return text if text.endswith("\n") else text + "\n"

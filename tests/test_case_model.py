@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 import coupler_cli.post  # noqa: F401  (registers [post] and, through it, every reader)
 from mesh_gen.params import decks_dir
@@ -77,8 +78,12 @@ def test_shipped_case_reads_and_round_trips(path):
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.mode = "mech"  # type: ignore[misc]
     again = from_text(tomlwrite.dumps(doc.data), str(path))
-    same({f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name != "text"},
-         {f.name: getattr(again, f.name) for f in dataclasses.fields(again) if f.name != "text"})
+    skip = ("text", "sweep")  # texts: the writer's layout, not the file's
+    same({f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name not in skip},
+         {f.name: getattr(again, f.name) for f in dataclasses.fields(again) if f.name not in skip})
+    if cfg.sweep is not None:
+        same([(v.values, tomllib.loads(v.text)) for v in cfg.sweep.variants],
+             [(v.values, tomllib.loads(v.text)) for v in again.sweep.variants], "sweep")
 
 
 def test_every_section_has_a_registered_reader():

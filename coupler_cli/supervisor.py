@@ -28,8 +28,6 @@ import threading
 import time
 from pathlib import Path
 
-import click
-
 from ipc import progress as _progress
 from ipc.channel import remove_fifo_dir
 from ipc.errors import (
@@ -41,6 +39,7 @@ from ipc.errors import (
     EXIT_PEER_ABORT,
     EXIT_TIMEOUT,
 )
+from ipc.progress import say
 from mesh_gen.io import make_dirs
 from mldpm_case import CaseError
 
@@ -53,9 +52,6 @@ LOCK_NAME = ".mldpm-run.lock"
 PR_SET_PDEATHSIG = 1
 
 
-def say(msg: str) -> None:
-    """A line for the user on stderr."""
-    click.echo(msg, err=True)
 
 
 _say = say

@@ -19,12 +19,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import click  # noqa: E402
 
 from ipc.errors import EXIT_OK, exit_code_for  # noqa: E402
+from ipc.progress import say  # noqa: E402
 from mldpm_case import CaseError  # noqa: E402
 
-
-def _say(msg: str) -> None:
-    sys.stderr.write(msg + "\n")
-    sys.stderr.flush()
+_say = say
 
 
 def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None,

@@ -29,6 +29,8 @@ import sys
 import time
 from collections.abc import Callable
 
+from mldpm_case.plain import plain
+
 #: environment variable the orchestrator sets to ask for machine-readable lines
 ENV = "MLDPM_PROGRESS"
 PREFIX = "@progress "
@@ -56,21 +58,18 @@ def emit_event(kind: str, **data) -> None:
     standalone mode a readable line. Used by the runner for sync points."""
     data = {"event": kind, **data}
     if machine_mode():
-        _write(EVENT_PREFIX + json.dumps(_plain(data)))
+        say(EVENT_PREFIX + json.dumps(_plain(data)))
 
 
 def _plain(d: dict) -> dict:
-    out = {}
-    for k, v in d.items():
-        if hasattr(v, "item"):
-            v = v.item()
-        if isinstance(v, float) and not math.isfinite(v):
-            v = str(v)
-        out[k] = v
-    return out
+    """JSON-able: plain values (:func:`mldpm_case.plain.plain`), non-finite floats as text."""
+    return {k: str(v) if isinstance(v, float) and not math.isfinite(v) else v
+            for k, v in plain(d).items()}
 
 
-def _write(line: str) -> None:
+def say(line: str) -> None:
+    """One line on stderr for the user (or the orchestrator), flushed; a closed pipe
+    is ignored (the reader went away). The one such helper of the project."""
     try:
         sys.stderr.write(line + "\n")
         sys.stderr.flush()
@@ -131,9 +130,9 @@ class Progress:
                 rec["eta"] = (now - self._t0) * (1.0 - frac) / frac
         self.last = rec
         if self.machine:
-            _write(PREFIX + json.dumps(_plain(rec)))
+            say(PREFIX + json.dumps(_plain(rec)))
         else:
-            _write(self.format(rec))
+            say(self.format(rec))
 
     @staticmethod
     def format(rec: dict) -> str:

@@ -62,6 +62,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mldpm_case.plain import plain as _plain
+
 from . import checkpoint, version
 from . import progress as _progress
 from .channel import FifoChannel, peer_of
@@ -79,6 +81,8 @@ from .schedule import STEP_FACTOR, STEP_FLOOR, Schedule
 from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
+say = _progress.say
+
 #: handshake keys compared exactly (after the solver's info and the schedule)
 _COMPARED = ("protocol_version", "package_version", "source_digest", "mesh_fingerprint",
              "counts", "k_time", "scheme", "sync_times", "biot_coefficient", "coupling",
@@ -88,12 +92,7 @@ FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "p
                "pressure_applied": "tets"}
 
 
-def _log(msg: str) -> None:
-    try:
-        sys.stderr.write(msg + "\n")
-        sys.stderr.flush()
-    except (BrokenPipeError, ValueError):
-        pass
+_log = say
 
 
 # ---------------------------------------------------------------------- standalone
@@ -578,21 +577,6 @@ def _error_text(exc: BaseException) -> str:
 
 
 # ---------------------------------------------------------------------- helpers
-def _plain(obj):
-    """msgpack-able plain data (numpy scalars and arrays to Python)."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def _same(a, b) -> bool:
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import click
 
+from ipc.progress import say
+
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # OpenMP threads sleep at the end of the facet loop instead of spinning: with a
 # busy core (the flow process, another job) spinning threads make 2 threads
@@ -25,12 +27,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
-def _log(msg: str) -> None:
-    try:
-        sys.stderr.write(msg + "\n")
-        sys.stderr.flush()
-    except (BrokenPipeError, ValueError):
-        pass
+_log = say
 
 
 def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None,

@@ -17,6 +17,8 @@ import numpy as np
 import tomlkit
 from tomlkit.items import Table
 
+from .plain import plain as _plain
+
 
 def dumps(data: Mapping[str, Any]) -> str:
     """``data`` as TOML text."""
@@ -38,22 +40,6 @@ def edit(text: str, values: Mapping[str, Any], drop: tuple[str, ...] = ()) -> st
             node = node[part]
         node[last] = _plain(value)
     return tomlkit.dumps(doc)
-
-
-def _plain(v):
-    """Python/numpy values as the plain types TOML knows (numbers to 15 digits are
-    the caller's business: numpy scalars become Python ones, arrays lists)."""
-    if isinstance(v, Mapping):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [_plain(x) for x in v]
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.integer):
-        return int(v)
-    if isinstance(v, np.floating):
-        return float(v)
-    return v
 
 
 def _number(v):

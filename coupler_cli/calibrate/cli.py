@@ -17,15 +17,14 @@ from pathlib import Path
 
 import click
 
+from ipc.progress import say
 from mldpm_case import Case, CaseError
 
 from .fit import edit_material, fit_elastic
 from .stiffness import lattice
 from .virtual import Measurement, measure
 
-
-def _say(msg: str) -> None:
-    click.echo(msg, err=True)
+_say = say
 
 
 def _load(case_file: str, mesh_file: str | None):

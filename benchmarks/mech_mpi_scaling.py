@@ -91,10 +91,10 @@ def worker(args) -> None:
     import numpy as np
     from mpi4py import MPI
 
-    from ipc.case import Case
     from mech_solver.parallel.cli import load_mesh
     from mech_solver.parallel.partition import partition_particles, partition_quality
     from mech_solver.parallel.solver import DistributedMechSolver
+    from mldpm_case import Case
 
     comm = MPI.COMM_WORLD
     rank, size = comm.Get_rank(), comm.Get_size()
@@ -166,9 +166,9 @@ def serial(args) -> None:
     """One serial MechSolver run at NUMBA_NUM_THREADS threads: s/step."""
     import numba
 
-    from ipc.case import Case
     from mech_solver.solver import MechSolver
     from mesh_gen.cache import mesh_for_case
+    from mldpm_case import Case
 
     case = Case.from_text(case_text(args.size, args.law), "scaling.toml")
     mesh, _ = mesh_for_case(case)
@@ -192,9 +192,9 @@ def serial(args) -> None:
 
 def surface(args) -> None:
     """Ghosts and redundant tets of METIS partitions of one mesh into each of --parts."""
-    from ipc.case import Case
     from mech_solver.parallel.partition import partition_particles, partition_quality
     from mesh_gen.cache import mesh_for_case
+    from mldpm_case import Case
 
     case = Case.from_text(case_text(args.size, "elastic").replace(
         "d_min = 0.006", f"d_min = {args.d_min}").replace("d_max = 0.012",

@@ -31,7 +31,7 @@ import shlex
 import numpy as np
 import scipy.sparse as sp
 
-from .linalg import LinearSolveError, LinearSolver
+from .linear_base import LinearSolveError, LinearSolver
 
 #: "auto": hypre's BoomerAMG if PETSc has it, else GAMG (docs/linear-solvers.md)
 PC_TYPE = "auto"

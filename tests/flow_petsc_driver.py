@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 
 from flow_solver.solver import FlowSolver  # noqa: E402
 from flow_solver.synthetic import crack_plane_facets, structured_lattice  # noqa: E402
-from ipc.case import Case  # noqa: E402
+from mldpm_case import Case  # noqa: E402
 
 
 def run(linear: str, n: int = 16, steps: int = 3, cracked_steps: int = 3):

@@ -46,7 +46,7 @@ n_sync = 6
 linear = "cg-amg"
 {pressure_bcs({"left": P_STAR, "right": 0.0})}
 [flow.mechanics.crack_opening_normal]
-type = "table"
+kind = "table"
 times = [0.0, 6e4]
 values = [1e-6, 1e-4]
 where = "{where}"

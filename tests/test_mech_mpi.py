@@ -98,12 +98,14 @@ size = [0.04, 0.04, 0.12]
 d_min = 0.006
 d_max = 0.012
 volume_fraction = 0.5
+[biot]
+b = 0.5                         # Biot coefficient [-], shared by [mech] and [flow]
+
 [mech.material]
 rho_s = 2400.0
 E0 = 2.15e10
 alpha = 0.3
 elastic_only = true
-b = 0.5
 [mech.time]
 mass_damping = 5.0e4
 [mech.output]
@@ -148,7 +150,7 @@ CASES = {"fracture": FRACTURE, "terzaghi": TERZAGHI}
 
 
 def _case(name: str, extra: str = ""):
-    from ipc.case import Case
+    from mldpm_case import Case
 
     return Case.from_text(CASES[name] + extra, f"{name}.toml")
 

@@ -51,7 +51,7 @@ def mpiexec_command(n_ranks: int, case: str, mesh: str | None = None, out: str |
 
 def load_mesh(comm, case, mesh_path: str | None):
     """The mesh on every rank: ``--mesh``, or built once by rank 0 into the cache."""
-    from ipc.case import CaseError
+    from mldpm_case import CaseError
 
     if mesh_path:
         from mesh_gen.io import MeshFileError, read_mesh
@@ -76,11 +76,10 @@ def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "m
     or ``run_coupled``'s result on rank 0 (coupled; None on the other ranks)."""
     import numba
 
-    from ipc.case import Case
+    import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
     from ipc.progress import Progress
-    from ipc.schedule import Schedule
+    from mldpm_case import load, require
 
-    from ..solver import validate_case
     from .solver import DistributedMechSolver
 
     if comm is None:
@@ -90,9 +89,11 @@ def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "m
     rank, size = comm.Get_rank(), comm.Get_size()
     numba.set_num_threads(int(os.environ.get("MLDPM_MECH_THREADS", "1" if size > 1 else
                                              str(numba.get_num_threads()))))
-    case = Case.load(case_path)
-    validate_case(case)
-    schedule = Schedule.from_case(case)
+    if not mesh_path:
+        import mesh_gen.params  # noqa: F401  (registers the [mesh] reader)
+    case = load(case_path, ("mech", "coupling") if mesh_path else ("mesh", "mech", "coupling"))
+    require(case, "mech", "mldpm-mech")
+    schedule = require(case, "coupling", "mldpm-mech")
     t0 = time.monotonic()
     mesh, mesh_path = load_mesh(comm, case, mesh_path)
     out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"

@@ -19,7 +19,7 @@ import numpy as np
 
 from mesh_gen.io import MeshFileError, write_mesh
 from mesh_gen.mesh import Mesh
-from mldpm_case import Case, CaseError
+from mldpm_case import CaseError, load
 
 
 class _Progress:
@@ -117,7 +117,7 @@ def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | No
                 raise click.UsageError("--case-out and --deck-tets only go with --from-deck")
             from mesh_gen.build import build_mesh
 
-            mesh = build_mesh(Case.load(case), progress=progress)
+            mesh = build_mesh(load(case, ("mesh",)), progress=progress)
         progress(f"writing {output}")
         write_mesh(mesh, output)
         if xdmf:

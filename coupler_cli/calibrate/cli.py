@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 
 from ipc.progress import say
-from mldpm_case import Case, CaseError
+from mldpm_case import CaseError, from_text, load, require
 
 from .fit import edit_material, fit_elastic
 from .stiffness import lattice
@@ -28,10 +28,11 @@ _say = say
 
 
 def _load(case_file: str, mesh_file: str | None):
-    from mech_solver.settings import read_settings
+    import mech_solver.settings  # noqa: F401  (registers the [mech] reader)
+    import mesh_gen.params  # noqa: F401  (registers the [mesh] reader)
 
-    case = Case.load(case_file)
-    material = read_settings(case).material
+    case = load(case_file, ("mech",) if mesh_file is not None else ("mesh", "mech"))
+    material = require(case, "mech", "mldpm-calibrate").material
     if mesh_file is not None:
         from mesh_gen.io import read_mesh
 
@@ -155,9 +156,7 @@ def fit_cmd(case_file: str, E_target: float, nu_target: float, mesh_file: str | 
                 f"on mesh {mesh.fingerprint[:12]} (was E0 = {mat.E0:g}, alpha = {mat.alpha:g})")
         text = edit_material(case.text, {"E0": r.E0, "alpha": r.alpha}, note)
         out = Path(case_out) if case_out else Path(Path(case_file).stem + "_calibrated.toml")
-        from mech_solver.settings import read_settings
-
-        check = read_settings(Case.from_text(text, str(out))).material
+        check = from_text(text, str(out), ("mech",)).mech.material
         if abs(check.E0 / r.E0 - 1.0) > 1e-12 or abs(check.alpha / r.alpha - 1.0) > 1e-12:
             raise RuntimeError("the edited case does not read back the fitted values")
         out.write_text(text)

@@ -174,8 +174,11 @@ def test_setup_read_from_the_case():
     (1, lambda s: s.replace("0.003125, ", ""), "output_times"),
     (1, lambda s: s.replace('kind = "pressure"\nvalue = 0.0', 'kind = "pressure"\nvalue = 5.0'),
      "[[flow.bc]] value"),
-    (1, lambda s: s.replace('history = "ramp"                # fast', 'history = "table"  # x'),
-     "history"),
+    (1, lambda s: s.replace('history = "ramp"                # fast',
+                            'times = [0.0, 1.0e-3]\nvalues = [0.0, 1.0]\nhistory = "table"  # x'
+                            ).replace("rise_time = 1.0e-3              # [s, mech time]; the "
+                                      "reference is the response to this ramp", ""),
+     "[mech.load[0]] history"),
     (2, lambda s: s.replace('top = "top"', 'top = "bottom"'), "[[flow.bc]]"),
 ])
 def test_bad_post_setup_is_refused(mode, edit, key):

@@ -21,7 +21,6 @@ run or sweep folder (one command per case).
 
 from __future__ import annotations
 
-import importlib
 import json
 import sys
 from dataclasses import dataclass
@@ -36,11 +35,13 @@ import mech_solver.settings  # noqa: F401
 import mesh_gen.params  # noqa: F401
 from mldpm_case import Case, CaseConfig, CaseError, as_config, load, register_section
 
+from . import cylinder, hydrofrac, terzaghi
+
 #: benchmark name -> module of this package
 BENCHMARKS = {
-    "terzaghi": "terzaghi",
-    "hollow_cylinder": "cylinder",
-    "hydrofrac": "hydrofrac",
+    "terzaghi": terzaghi,
+    "hollow_cylinder": cylinder,
+    "hydrofrac": hydrofrac,
 }
 
 
@@ -53,7 +54,7 @@ class PostConfig:
 
 
 def _module(name: str):
-    return importlib.import_module(f"{__name__}.{BENCHMARKS[name]}")
+    return BENCHMARKS[name]
 
 
 def _read_section(case: Case, sections) -> PostConfig:

@@ -439,8 +439,8 @@ def test_coupled_demo_on_two_ranks_equals_serial(tmp_path):
     (measured 4.7e-16 and 5.8e-16 of their largest values)."""
     import h5py
 
-    from ipc.case import Case
     from mesh_gen.cache import mesh_for_case
+    from mldpm_case import Case
 
     case = REPO / "cases" / "demo.toml"
     _, mesh = mesh_for_case(Case.load(str(case)))

@@ -160,7 +160,7 @@ def _case(mode: int, edit=lambda s: s) -> Case:
 
 
 def test_setup_read_from_the_case():
-    """Load, rise time (mech ramp x k_time in mode 1, flow t_ramp in mode 2) and p0."""
+    """Load, rise time (mech ramp x k_time in mode 1, flow rise_time in mode 2) and p0."""
     s1, s2 = T.read_setup(_case(1)), T.read_setup(_case(2))
     assert (s1.mode, s1.load, s2.mode, s2.load) == (1, 1e6, 2, 1e6)
     assert s1.rise_time == pytest.approx(1e-3 * 17.28e6) and s2.rise_time == pytest.approx(17280.0)

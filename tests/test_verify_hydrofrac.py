@@ -10,6 +10,7 @@ computed), and order the sweep's peak table by b. No solver runs (< 10 s).
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import h5py
@@ -31,7 +32,8 @@ C_E = 3.0e-12  # elastic bore compliance [m/Pa]
 
 def _case(mode="two-way", b=1.0, seed=1) -> Case:
     text = (CASE.read_text().replace('mode = "two-way"', f'mode = "{mode}"', 1)
-            .replace("b = 1.0\n", f"b = {b}\n").replace("seed = 1\n", f"seed = {seed}\n", 1))
+            .replace("seed = 1\n", f"seed = {seed}\n", 1))
+    text = re.sub(r"^b = 1\.0\b", f"b = {b}", text, count=1, flags=re.M)  # [biot] b
     return Case.from_text(text, str(CASE))
 
 

@@ -62,7 +62,7 @@ def row(tmp_path_factory):
 def test_the_case_is_the_transient_it_says():
     a = bench.options(["--mesh", "ci"])
     data, info = bench.cylinder_case(a, "implicit")
-    assert data["mech"]["material"]["b"] == data["flow"]["material"]["b"] == 1.0
+    assert data["biot"]["b"] == 1.0
     assert data["mech"]["material"]["alpha"] == pytest.approx(1 / 6, rel=1e-9)  # nu = 0.2
     assert info["coupling_gain_b2Mb_over_H"] == pytest.approx(1.992, abs=1e-3)
     assert info["t_c_s"] == pytest.approx(1.151e6, rel=1e-3)

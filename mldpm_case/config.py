@@ -140,8 +140,9 @@ def read_config(case: Case, sections: tuple[str, ...] | None = None) -> CaseConf
     A table no reader owns is refused (a typo of a section name must not pass)."""
     check_spellings(case)
     common = read_common(case)
-    present = [k for k, v in case.data.items() if isinstance(v, dict | list) and k not in OWN
-               and (k in ORDER or k in _READERS)]
+    # a known section given as a non-table (``coupling = 0``) is read too: its reader
+    # refuses it naming the key, instead of the section going missing
+    present = [k for k in case.data if k not in OWN and (k in ORDER or k in _READERS)]
     wanted = present if sections is None else [s for s in sections if s in present]
     done: dict[str, Any] = dict(common)
     order = [s for s in ORDER if s in wanted] + [s for s in wanted if s not in ORDER]

@@ -88,7 +88,7 @@ def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
         "thickness": mesh.dims[2] if generated else None,
         "p_m": p_m, "p_i": p_i, "E0": mech.material.E0, "alpha": mech.material.alpha,
         "b": sections["biot"] or 0.0, "mode": mode,
-        "k_time": sections["coupling"].k_time,
+        "k_time": getattr(sections.get("coupling"), "k_time", 1.0),
         "d_min": mesh.d_min if generated else None, "n_bins": n_bins,
     }
 

@@ -152,7 +152,9 @@ def read(case: Case, sections) -> Setup:
         raise sec.error("fractions", f"must be increasing numbers in (0, 1] (output times / "
                         f"t_sim), got {fr}")
     sec.reject_unknown()
-    sched = sections["coupling"]
+    sched = sections.get("coupling")
+    if sched is None:
+        raise _err(case, "[coupling]", "missing; Terzaghi's output times are its output_times")
     for f in fr:
         t = f * sched.t_sim
         if not any(sched.same_time(t, o) for o in sched.output_times):

@@ -105,9 +105,10 @@ def _check_mutant(edits):
             continue
     text = tomlwrite.dumps(data)
     outcome = _validate(text)
-    for path, value in edits:
-        if _has_nan(value) and outcome == "accepted":
-            pytest.fail(f"NaN at {path} accepted")
+    # a NaN that a later edit overwrote is not in the case (edits [(case, [nan]), (case, {})]
+    # were flagged by the 100k release run): check what was validated, not the edits
+    if outcome == "accepted" and _has_nan(data):
+        pytest.fail(f"a NaN was accepted: {edits!r}")
 
 
 mutants = st.lists(st.tuples(st.sampled_from(PATHS), values), min_size=1, max_size=3)

@@ -336,6 +336,22 @@ class MechSolver:
         """One central-difference step of length ``dt`` (see :mod:`mech_solver.integrator`)."""
         self.run_steps(1, dt, record)
 
+    def _tabulate(self, n: int, dt: float, t_start: float | None):
+        """The step end times, the bc displacements ``g_u``, velocities ``g_v`` (n, n_bcs) and the load
+        multipliers ``w`` (n, n_loads + 1, the last the held pressure's) at the ends of
+        the next ``n`` steps of ``dt`` from ``t_start`` (default the state's time)."""
+        t0 = self.state.t if t_start is None else t_start
+        times = t0 + dt * np.arange(1, n + 1)
+        g_u = np.empty((n, len(self.settings.bcs)))
+        g_v = np.empty_like(g_u)
+        for ib, b in enumerate(self.settings.bcs):
+            g_u[:, ib], g_v[:, ib] = b.prescribed_at(times)
+        w = np.empty((n, self._basis.shape[0]))
+        for k, h in enumerate(self._histories):
+            w[:, k] = h.value_at(times)
+        w[:, -1] = self._pressure_history.value_at(times)
+        return times, g_u, g_v, w
+
     def run_steps(self, n: int, dt: float, record: bool = False,
                   t_start: float | None = None) -> None:
         """``n`` steps of length ``dt`` in one compiled call (:func:`integrator._run_block`).
@@ -348,16 +364,7 @@ class MechSolver:
         With ``record`` the facet fields of the last step are kept.
         """
         st = self.state
-        t0 = st.t if t_start is None else t_start
-        times = t0 + dt * np.arange(1, n + 1)
-        g_u = np.empty((n, len(self.settings.bcs)))
-        g_v = np.empty_like(g_u)
-        for ib, b in enumerate(self.settings.bcs):
-            g_u[:, ib], g_v[:, ib] = b.prescribed_at(times)
-        w = np.empty((n, self._basis.shape[0]))
-        for k, h in enumerate(self._histories):
-            w[:, k] = h.value_at(times)
-        w[:, -1] = self._pressure_history.value_at(times)
+        times, g_u, g_v, w = self._tabulate(n, dt, t_start)
         fs = self.facets
         en = self._energy
         e = st.energies

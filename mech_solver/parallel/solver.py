@@ -181,16 +181,7 @@ class DistributedMechSolver(MechSolver):
         """``n`` steps of length ``dt`` (the sub-steps of the module doc, one Python loop
         iteration each); the energy terms are reduced once at the end."""
         st = self.state
-        t0 = st.t if t_start is None else t_start
-        times = t0 + dt * np.arange(1, n + 1)
-        g_u = np.empty((n, len(self.settings.bcs)))
-        g_v = np.empty_like(g_u)
-        for ib, b in enumerate(self.settings.bcs):
-            g_u[:, ib], g_v[:, ib] = b.prescribed_at(times)
-        w = np.empty((n, self._basis.shape[0]))
-        for k, h in enumerate(self._histories):
-            w[:, k] = h.value_at(times)
-        w[:, -1] = self._pressure_history.value_at(times)
+        times, g_u, g_v, w = self._tabulate(n, dt, t_start)
         u, v, du, f = st.u, st.v, st.du, st.f
         wi = we = wd = 0.0
         ke = 0.0

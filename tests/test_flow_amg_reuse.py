@@ -30,8 +30,6 @@ from reference.flow_reference import material_toml, pressure_bcs, run_flow
 from flow_solver import linalg
 from flow_solver.synthetic import crack_plane_facets, structured_lattice
 
-pytestmark = pytest.mark.skipif(linalg.pyamg is None, reason="pyamg is not installed")
-
 P_STAR = 1e6
 
 

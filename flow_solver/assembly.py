@@ -26,6 +26,19 @@ and ``Q_e = r_bar (kappa_0 A + A kappa_c) / (mu_f l) (p_1 - p_2)`` (Eqs. 14,
 18, 21). The "averaged" variant replaces C_i, S_i by the volume averages
 ``C_bar = g_1 C_1 + g_2 C_2`` and ``S_bar = g_1 S_1 + g_2 S_2`` on both sides
 (the paper's remark after Eq. 23).
+
+Two options of ``[flow]`` change terms inside this kernel (both off by default,
+docs/flow-solver.md#options-of-the-original-element):
+
+* ``boundary_layer = "uncoupled"`` (:data:`BOUNDARY_LAYER_UNCOUPLED`): a
+  boundary-layer element (tet point to boundary face) carries no volumetric
+  strain and no crack term: its ``b V_1 (e_v1 - e_v1^n)``, ``V_c1`` (so its
+  ``V_c/K_f`` and ``r dV_c``) and ``A kappa_c`` are zero, as the original
+  element (UEL_FLM.for) does for its boundary-layer elements (elemflag 2, 3);
+* ``crack_storage = "once"`` (:data:`CRACK_STORAGE_ONCE`): the crack volume is
+  counted once, ``b (V_i de_vi - dV_ci) + r dV_ci`` instead of
+  ``b V_i de_vi + r dV_ci`` (the tet's volumetric strain already holds the
+  crack's opening).
 """
 
 from __future__ import annotations
@@ -43,11 +56,22 @@ from .terms.crack_storage import crack_capacity, crack_opening_storage, positive
 from .terms.cubic_law import crack_conductance_area, side_conductance
 from .terms.density import face_relative_density, relative_density
 from .terms.permeability import conductance
-from .terms.storage import uncracked_capacity, uncracked_strain_storage
+from .terms.storage import crack_strain_overlap, uncracked_capacity, uncracked_strain_storage
 
 VARIANT_FULL = 0
 VARIANT_AVERAGED = 1
 VARIANTS = {"full": VARIANT_FULL, "averaged": VARIANT_AVERAGED}
+
+#: boundary-layer elements keep the strain and crack terms (default)
+BOUNDARY_LAYER_COUPLED = 0
+#: boundary-layer elements carry no strain and no crack term (UEL_FLM.for, elemflag 2, 3)
+BOUNDARY_LAYER_UNCOUPLED = 1
+BOUNDARY_LAYERS = {"coupled": BOUNDARY_LAYER_COUPLED, "uncoupled": BOUNDARY_LAYER_UNCOUPLED}
+#: storage b V de_v + r dV_c (default, paper Eqs. 11 + 13)
+CRACK_STORAGE_ADDED = 0
+#: storage b (V de_v - dV_c) + r dV_c: the crack volume counted once
+CRACK_STORAGE_ONCE = 1
+CRACK_STORAGES = {"added": CRACK_STORAGE_ADDED, "once": CRACK_STORAGE_ONCE}
 
 #: node status codes
 FREE = 0
@@ -132,9 +156,15 @@ def build_pattern(geom: FlowGeometry, status: np.ndarray) -> Pattern:
 # --------------------------------------------------------------------- cracks
 @njit(**NJIT)
 def _crack_state(facets, facet_length, facet_area, opening, g, one_sided, series_mode,
-                 crack_volume, crack_cond):
+                 boundary_layer, crack_volume, crack_cond):
     ne = facets.shape[0]
     for e in range(ne):
+        if boundary_layer == 1 and one_sided[e]:
+            # the original element's boundary layer: no crack volume, no crack flow
+            crack_volume[e, 0] = 0.0
+            crack_volume[e, 1] = 0.0
+            crack_cond[e] = 0.0
+            continue
         ic = np.zeros(2)
         for s in range(2):
             vc = 0.0
@@ -151,8 +181,8 @@ def _crack_state(facets, facet_length, facet_area, opening, g, one_sided, series
                                                one_sided[e], series_mode)
 
 
-def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0
-                ) -> tuple[np.ndarray, np.ndarray]:
+def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0,
+                boundary_layer: int = BOUNDARY_LAYER_COUPLED) -> tuple[np.ndarray, np.ndarray]:
     """Crack volumes and conductances of every element for given facet openings.
 
     Parameters
@@ -163,6 +193,9 @@ def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0
         (n_facets,) normal crack openings delta_N [m]; negative = closed.
     series_mode
         :data:`flow_solver.terms.cubic_law.SERIES_LENGTHS` or ``SERIES_PAPER``.
+    boundary_layer
+        :data:`BOUNDARY_LAYER_UNCOUPLED`: boundary-layer elements get V_c = 0 and
+        A kappa_c = 0 whatever their facets open.
 
     Returns
     -------
@@ -175,7 +208,7 @@ def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0
     vc = np.zeros((geom.n_elements, 2))
     kc = np.zeros(geom.n_elements)
     _crack_state(geom.facets, geom.facet_length, geom.facet_area, opening, geom.g,
-                 geom.one_sided, int(series_mode), vc, kc)
+                 geom.one_sided, int(series_mode), int(boundary_layer), vc, kc)
     return vc, kc
 
 
@@ -298,6 +331,8 @@ def _assemble(lat, step, params, inv_dt, symmetric, p, out):
     inv_mu_f = params.inv_mu_f
     p_0 = params.p_0
     variant = params.variant
+    bl_uncoupled = params.boundary_layer == BOUNDARY_LAYER_UNCOUPLED
+    crack_once = params.crack_storage == CRACK_STORAGE_ONCE
     residual = out.residual
     data = out.data
     flux = out.flux
@@ -324,9 +359,14 @@ def _assemble(lat, step, params, inv_dt, symmetric, p, out):
         dvc1 = vc_new[e, 0] - vc_old[e, 0]
         dvc2 = vc_new[e, 1] - vc_old[e, 1]
         dev1 = ev_new[n1] - ev_old[n1]
+        strain1 = uncracked_strain_storage(V1, b, ev_new[n1], ev_old[n1])
         dev2 = 0.0
         if n2 < n_tets:
             dev2 = ev_new[n2] - ev_old[n2]
+        elif bl_uncoupled:
+            # boundary-layer element (node 2 on a boundary face): no strain term
+            dev1 = 0.0
+            strain1 = 0.0
         # ---- storage (Eqs. 11, 13, 20, 22)
         j11 = 0.0
         j12 = 0.0
@@ -334,10 +374,13 @@ def _assemble(lat, step, params, inv_dt, symmetric, p, out):
         j22 = 0.0
         if variant == 0:
             s1 = ((uncracked_capacity(V1, inv_M_b) + crack_capacity(vc_old[e, 0], inv_K_f)) * dp1
-                  + uncracked_strain_storage(V1, b, ev_new[n1], ev_old[n1])
+                  + strain1
                   + crack_opening_storage(r1, vc_new[e, 0], vc_old[e, 0]))
             s2 = ((uncracked_capacity(V2, inv_M_b) + crack_capacity(vc_old[e, 1], inv_K_f)) * dp2
                   + b * V2 * dev2 + crack_opening_storage(r2, vc_new[e, 1], vc_old[e, 1]))
+            if crack_once:
+                s1 -= crack_strain_overlap(b, vc_new[e, 0], vc_old[e, 0])
+                s2 -= crack_strain_overlap(b, vc_new[e, 1], vc_old[e, 1])
             j11 = inv_dt * (uncracked_capacity(V1, inv_M_b) + crack_capacity(vc_new[e, 0], inv_K_f))
             j22 = inv_dt * (uncracked_capacity(V2, inv_M_b) + crack_capacity(vc_new[e, 1], inv_K_f))
         else:
@@ -348,11 +391,17 @@ def _assemble(lat, step, params, inv_dt, symmetric, p, out):
             ds2 = 0.0
             if V1 > 0.0:
                 c_bar += g1 * crack_capacity(vc_old[e, 0], inv_K_f) / V1
-                s_bar += g1 * (b * dev1 + r1 * dvc1 / V1)
+                bdev1 = b * dev1
+                if crack_once:
+                    bdev1 -= crack_strain_overlap(b, vc_new[e, 0], vc_old[e, 0]) / V1
+                s_bar += g1 * (bdev1 + r1 * dvc1 / V1)
                 ds1 = g1 * dvc1 * inv_K_f / V1
             if V2 > 0.0:
                 c_bar += g2 * crack_capacity(vc_old[e, 1], inv_K_f) / V2
-                s_bar += g2 * (b * dev2 + r2 * dvc2 / V2)
+                bdev2 = b * dev2
+                if crack_once:
+                    bdev2 -= crack_strain_overlap(b, vc_new[e, 1], vc_old[e, 1]) / V2
+                s_bar += g2 * (bdev2 + r2 * dvc2 / V2)
                 ds2 = g2 * dvc2 * inv_K_f / V2
             s1 = V1 * (c_bar * dp1 + s_bar)
             s2 = V2 * (c_bar * dp2 + s_bar)
@@ -445,6 +494,10 @@ class KernelParams(NamedTuple):
         Reference pressure of the fluid density [Pa].
     variant : int
         :data:`VARIANT_FULL` or :data:`VARIANT_AVERAGED`.
+    boundary_layer : int
+        :data:`BOUNDARY_LAYER_COUPLED` or :data:`BOUNDARY_LAYER_UNCOUPLED`.
+    crack_storage : int
+        :data:`CRACK_STORAGE_ADDED` or :data:`CRACK_STORAGE_ONCE`.
     """
 
     b: float
@@ -454,6 +507,8 @@ class KernelParams(NamedTuple):
     inv_mu_f: float
     p_0: float
     variant: int = VARIANT_FULL
+    boundary_layer: int = BOUNDARY_LAYER_COUPLED
+    crack_storage: int = CRACK_STORAGE_ADDED
 
 
 def assemble(geom: FlowGeometry, pattern: Pattern, params: KernelParams, step: StepInputs,

@@ -37,6 +37,7 @@ from mldpm_case import (
 )
 from mldpm_case.history import read_table, read_value_history
 
+from .assembly import BOUNDARY_LAYERS, CRACK_STORAGES
 from .linalg import BACKENDS, pyamg
 from .newton import NewtonSettings
 from .terms.cubic_law import SERIES_MODES
@@ -111,6 +112,11 @@ class FlowConfig:
     #: element area of the Darcy conductance kappa_0 A / (mu_f l): "projected"
     #: (A = |n.e| A_0, paper Eq. 17) or "face" (A_0; a diagnostic)
     conductance_area: str = "projected"
+    #: boundary-layer elements: "coupled" (strain and crack terms, default) or
+    #: "uncoupled" (none, as the original element UEL_FLM.for)
+    boundary_layer: str = "coupled"
+    #: crack storage: "added" (b V de_v + dV_c, default) or "once" (b (V de_v - dV_c) + dV_c)
+    crack_storage: str = "added"
     p_init: float = 0.0
     #: flow time step [s] or None (then n_substeps per coupling step)
     dt: float | None = None
@@ -254,6 +260,8 @@ def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
     variant = top.get_str("variant", "full", choices=("full", "averaged"))
     series = top.get_str("crack_series", "lengths", choices=tuple(SERIES_MODES))
     cond_area = top.get_str("conductance_area", "projected", choices=CONDUCTANCE_AREAS)
+    boundary_layer = top.get_str("boundary_layer", "coupled", choices=tuple(BOUNDARY_LAYERS))
+    crack_storage = top.get_str("crack_storage", "added", choices=tuple(CRACK_STORAGES))
     mat = read_material(top.subsection("material", required=True),
                         biot_of(case, required_by="the flow solver (storage, Eq. 21)"))
     ini = top.subsection("initial")
@@ -302,7 +310,8 @@ def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
             raise CaseError(f"{case.path}: {bc.key}: face set {bc.set!r} does not exist in "
                             f"a {geometry} mesh; known sets: {', '.join(known)}")
     return FlowConfig(material=mat, variant=variant, crack_series=series,
-                      conductance_area=cond_area, p_init=p_init, dt=dt,
+                      conductance_area=cond_area, boundary_layer=boundary_layer,
+                      crack_storage=crack_storage, p_init=p_init, dt=dt,
                       n_substeps=n_sub, linear=linear, jacobian=jacobian, cg_rtol=cg_rtol,
                       cg_max_iter=cg_max, newton=newton, bcs=bcs, opening=opening,
                       strain=strain)

@@ -29,7 +29,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import linalg
-from .assembly import KernelParams, Pattern, StepInputs, assemble, build_pattern, crack_state
+from .assembly import (
+    BOUNDARY_LAYER_UNCOUPLED,
+    KernelParams,
+    Pattern,
+    StepInputs,
+    assemble,
+    build_pattern,
+    crack_state,
+)
 from .geometry import FlowGeometry
 from .newton import NewtonResult, NewtonSettings, newton
 
@@ -55,6 +63,17 @@ def _diagonal_positions(pattern: Pattern, n_tets: int) -> np.ndarray:
     pos = np.full(ip.size - 1, -1, dtype=np.int64)
     pos[rows[at]] = at
     return np.ascontiguousarray(pos[:n_tets])
+
+
+def strain_volume(geom: FlowGeometry, params: KernelParams) -> np.ndarray:
+    """(n_nodes,) volume of the pyramids at each node whose storage takes the
+    volumetric strain [m^3]: the tet volume, less its boundary-layer pyramids
+    under ``[flow] boundary_layer = "uncoupled"``."""
+    v = geom.node_volume
+    if params.boundary_layer == BOUNDARY_LAYER_UNCOUPLED:
+        bl = geom.one_sided
+        np.subtract.at(v, geom.nodes[bl, 0], geom.volume[bl, 0])
+    return v
 
 
 class FlowModel:
@@ -119,7 +138,7 @@ class FlowModel:
     # ------------------------------------------------------------- sub-steps
     def cracks(self, opening: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Crack volumes (n_elements, 2) [m^3] and conductances A kappa_c (n_elements,) [m^4]."""
-        return crack_state(self.geom, opening, self.series_mode)
+        return crack_state(self.geom, opening, self.series_mode, self.params.boundary_layer)
 
     def matrix_changed(self) -> None:
         """Tell the model the linear part of the Jacobian changed (openings, dt)."""
@@ -141,7 +160,7 @@ class FlowModel:
         """Switch the fixed-stress storage ``beta V_i`` on (``beta`` [1/Pa], per tet or one)."""
         n = self.geom.n_tets
         beta = np.broadcast_to(np.asarray(beta, dtype=np.float64), (n,))
-        self.fixed_stress = np.ascontiguousarray(beta * self.geom.node_volume[:n])
+        self.fixed_stress = np.ascontiguousarray(beta * strain_volume(self.geom, self.params)[:n])
         self.matrix_changed()
 
     def _add_fixed_stress(self, ws: dict, p: np.ndarray, step: StepInputs) -> None:

@@ -26,7 +26,18 @@ from ipc.progress import Progress
 from ipc.schedule import Schedule
 from mldpm_case import Case, CaseConfig, CaseError, as_config, require
 
-from .assembly import CLOSED, DIRICHLET, FREE, VARIANTS, KernelParams, StepInputs
+from .assembly import (
+    BOUNDARY_LAYER_UNCOUPLED,
+    BOUNDARY_LAYERS,
+    CLOSED,
+    CRACK_STORAGE_ONCE,
+    CRACK_STORAGES,
+    DIRICHLET,
+    FREE,
+    VARIANTS,
+    KernelParams,
+    StepInputs,
+)
 from .case import FlowConfig, validate_case
 from .geometry import FlowGeometry
 from .mechanics import CaseInputs, PeerInputs
@@ -42,17 +53,23 @@ def fluid_content(geom: FlowGeometry, params: KernelParams, p: np.ndarray, ev: n
 
     ``sum_e sum_i V_i [b e_v + (p_i - p_0)/M_b] + r(p_i) V_ci`` (Eqs. 11, 13): the
     state function whose change the full variant's backward-Euler step
-    reproduces exactly.
+    reproduces exactly. With ``[flow] boundary_layer = "uncoupled"`` the
+    boundary-layer pyramids hold no ``b e_v`` (and ``vc`` is zero there); with
+    ``crack_storage = "once"`` each crack holds ``(r(p_i) - b) V_ci``.
     """
     n1, n2 = geom.nodes[:, 0], geom.nodes[:, 1]
     ev_node = np.zeros(geom.n_nodes)
     ev_node[: geom.n_tets] = ev
     total = 0.0
+    b_crack = params.b if params.crack_storage == CRACK_STORAGE_ONCE else 0.0
     for side, nn in ((0, n1), (1, n2)):
         V = geom.volume[:, side]
         r = 1.0 + (p[nn] - params.p_0) * params.inv_K_f
-        total += float(np.sum(V * (params.b * ev_node[nn] + (p[nn] - params.p_0) * params.inv_M_b)))
-        total += float(np.sum(r * vc[:, side]))
+        ev_side = ev_node[nn]
+        if side == 0 and params.boundary_layer == BOUNDARY_LAYER_UNCOUPLED:
+            ev_side = np.where(geom.one_sided, 0.0, ev_side)
+        total += float(np.sum(V * (params.b * ev_side + (p[nn] - params.p_0) * params.inv_M_b)))
+        total += float(np.sum((r - b_crack) * vc[:, side]))
     return total
 
 
@@ -91,7 +108,9 @@ class FlowSolver:
         self.params = KernelParams(
             b=m.b, inv_M_b=0.0 if math.isinf(m.M_b) else 1.0 / m.M_b,
             inv_K_f=0.0 if math.isinf(m.K_f) else 1.0 / m.K_f, kappa_0=m.kappa_0,
-            inv_mu_f=1.0 / m.mu_f, p_0=m.p_0, variant=VARIANTS[self.cfg.variant])
+            inv_mu_f=1.0 / m.mu_f, p_0=m.p_0, variant=VARIANTS[self.cfg.variant],
+            boundary_layer=BOUNDARY_LAYERS[self.cfg.boundary_layer],
+            crack_storage=CRACK_STORAGES[self.cfg.crack_storage])
         # ---- BC layout: later [[flow.bc]] entries win on shared faces
         status = np.full(g.n_nodes, CLOSED, dtype=np.int64)
         status[: g.n_tets] = FREE

@@ -23,14 +23,8 @@ from numpy.testing import assert_allclose
 from reference import flow_reference as ref
 
 from flow_solver.assembly import (
-    CLOSED,
-    DIRICHLET,
-    FREE,
-    VARIANTS,
-    KernelParams,
     StepInputs,
     assemble,
-    build_pattern,
     crack_state,
 )
 from flow_solver.synthetic import structured_lattice
@@ -97,17 +91,9 @@ def test_density_and_permeability():
 
 def _setup(seed, variant):
     rng = np.random.default_rng(seed)
-    lat = structured_lattice(3, 2, 2, 0.05)
-    g = lat.geometry
-    status = np.full(g.n_nodes, CLOSED)
-    status[: g.n_tets] = FREE
-    status[g.set_nodes("top")] = DIRICHLET
-    status[g.set_nodes("left")] = FREE  # flux-type boundary nodes are unknowns
-    pat = build_pattern(g, status)
+    g, pat = ref.small_lattice()
     mat = dict(b=0.7, M_b=2e9, K_f=3e7, kappa_0=1e-15, mu_f=1e-3, p_0=1e5)
-    kp = KernelParams(b=mat["b"], inv_M_b=1 / mat["M_b"], inv_K_f=1 / mat["K_f"],
-                      kappa_0=mat["kappa_0"], inv_mu_f=1 / mat["mu_f"], p_0=mat["p_0"],
-                      variant=VARIANTS[variant])
+    kp = ref.kernel_params(mat, variant)
     op_old = rng.uniform(-1e-5, 2e-5, g.n_facets)
     op_new = op_old + rng.uniform(0, 1e-5, g.n_facets)
     vc_old, _ = crack_state(g, op_old)
@@ -132,13 +118,7 @@ def test_kernel_matches_naive_twin(variant):
         return ref.residual(g, pat.active, mat, pp, step.p_old, step.ev_old, step.ev_new,
                             step.vc_old, step.vc_new, step.crack_cond, step.dt, variant)
 
-    R_ref = fun(p)
-    free = pat.free_nodes
-    assert_allclose(out["residual"][free], R_ref[free], rtol=1e-12,
-                    atol=1e-12 * np.abs(R_ref).max())
-    J = pat.matrix(out["data"]).toarray()
-    J_fd = ref.jacobian_fd(fun, p, free)
-    assert_allclose(J, J_fd, rtol=0, atol=1e-6 * np.abs(J_fd).max())
+    ref.assert_kernel_matches(out, pat, fun, p)
     # the symmetric (Picard-in-density) matrix is symmetric
     out_s = assemble(g, pat, kp, step, p, symmetric=True)
     Js = pat.matrix(out_s["data"]).toarray()

@@ -6,6 +6,9 @@ volume (at reference density) stored in the pyramid ``V_i`` changes at the rate
 ``dt`` stores ``V_i [b (e_v^{n+1} - e_v^n) + (p^{n+1} - p^n) / M_b]`` [m^3],
 which is the exact change of the state function ``V_i zeta``, so the discrete
 scheme conserves fluid mass to solver tolerance.
+
+With ``[flow] crack_storage = "once"`` the strain term loses the crack's
+opening, :func:`crack_strain_overlap` (docs/flow-solver.md).
 """
 
 from __future__ import annotations
@@ -47,3 +50,16 @@ def uncracked_strain_storage(volume, b, e_v_new, e_v_old):
 def fluid_content(volume, b, e_v, p, p_0, inv_M_b):
     """Uncracked fluid content V_i zeta = V_i [b e_v + (p - p_0) / M_b] [m^3] (Eq. 11)."""
     return volume * (b * e_v + (p - p_0) * inv_M_b)
+
+
+@njit(**NJIT)
+def crack_strain_overlap(b, crack_volume_new, crack_volume_old):
+    """The part of ``b V_i de_v`` that is a crack opening, b (V_c^{n+1} - V_c^n) [m^3].
+
+    The tet's volumetric strain comes from the particle displacements, so it
+    holds the volume of the cracks that open inside the tet; the storage
+    ``b V_i de_v + r dV_c`` (Eqs. 11, 13) counts that volume twice.
+    ``[flow] crack_storage = "once"`` subtracts this term from the strain term,
+    storing ``b (V_i de_v - dV_c) + r dV_c``.
+    """
+    return b * (crack_volume_new - crack_volume_old)

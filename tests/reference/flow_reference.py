@@ -131,3 +131,41 @@ def run_flow(text: str, mesh, out_dir=None):
     solver = FlowSolver(case, mesh, out_dir, schedule)
     solver.summary = run_standalone(solver, schedule)
     return solver
+
+
+def small_lattice():
+    """The 3 x 2 x 2 structured lattice of the kernel tests and its pattern: ``top``
+    Dirichlet, ``left`` a flux face (unknowns), the other faces impervious."""
+    from flow_solver.assembly import CLOSED, DIRICHLET, FREE, build_pattern
+    from flow_solver.synthetic import structured_lattice
+
+    g = structured_lattice(3, 2, 2, 0.05).geometry
+    status = np.full(g.n_nodes, CLOSED)
+    status[: g.n_tets] = FREE
+    status[g.set_nodes("top")] = DIRICHLET
+    status[g.set_nodes("left")] = FREE  # flux-type boundary nodes are unknowns
+    return g, build_pattern(g, status)
+
+
+def kernel_params(mat: dict, variant: str, **options):
+    """``flow_solver.assembly.KernelParams`` of the material dict ``mat``."""
+    from flow_solver.assembly import VARIANTS, KernelParams
+
+    return KernelParams(b=mat["b"], inv_M_b=1 / mat["M_b"], inv_K_f=1 / mat["K_f"],
+                        kappa_0=mat["kappa_0"], inv_mu_f=1 / mat["mu_f"], p_0=mat["p_0"],
+                        variant=VARIANTS[variant], **options)
+
+
+def assert_kernel_matches(out, pattern, fun, p):
+    """The kernel's residual ``out`` against the twin residual ``fun(p)`` on the free
+    nodes, rtol 1e-12 (the same sums in another order), and its Jacobian against
+    central differences of ``fun``, 1e-6 of the largest entry (FD truncation)."""
+    from numpy.testing import assert_allclose
+
+    R_ref = fun(p)
+    free = pattern.free_nodes
+    assert_allclose(out["residual"][free], R_ref[free], rtol=1e-12,
+                    atol=1e-12 * np.abs(R_ref).max())
+    J = pattern.matrix(out["data"]).toarray()
+    J_fd = jacobian_fd(fun, p, free)
+    assert_allclose(J, J_fd, rtol=0, atol=1e-6 * np.abs(J_fd).max())

@@ -19,7 +19,9 @@ writes ``cylinder_pressure.png`` (Fig. 13), ``cylinder_displacement_nu<nu>.png``
 (Figs. 14-16), ``cylinder_errors.json`` and ``cylinder_errors.md``.
 
 ``[post]`` keys: ``benchmark = "hollow_cylinder"``, ``n_bins`` (radial bins,
-default 10).
+default 10), ``constants`` (``"affine"``, default, or ``"measured"``: the primary
+displacement reference; ``errors.json`` ``references`` holds both, the measured one
+with the lattice's isotropic E, nu and its b_eff, :mod:`coupler_cli.post.measured`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ import numpy as np
 from mldpm_case import Case, CaseConfig, CaseError, as_config, load
 
 from .. import analytical as an
+from . import measured
+from .measured import read_option
 from .results import read_flow, read_mech, write_profiles
 
 #: radial bins across the wall unless [post] n_bins says otherwise
@@ -68,6 +72,7 @@ def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
     sec = case.section("post")
     sec.get_str("benchmark")
     n_bins = sec.get_int("n_bins", N_BINS, min=2)
+    source = read_option(sec)
     if reject_unknown:
         sec.reject_unknown()
     mesh, mech, flow = sections.get("mesh"), sections.get("mech"), sections.get("flow")
@@ -89,7 +94,7 @@ def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
         "p_m": p_m, "p_i": p_i, "E0": mech.material.E0, "alpha": mech.material.alpha,
         "b": sections["biot"] or 0.0, "mode": mode,
         "k_time": getattr(sections.get("coupling"), "k_time", 1.0),
-        "d_min": mesh.d_min if generated else None, "n_bins": n_bins,
+        "d_min": mesh.d_min if generated else None, "n_bins": n_bins, "constants": source,
     }
 
 
@@ -114,8 +119,27 @@ def _radii(cfg: dict, r_particles: np.ndarray) -> tuple[float, float]:
 
 
 def constants(cfg: dict) -> an.PoroelasticConstants:
+    """The affine constants E(E0, alpha), nu(alpha), b of the case."""
     # M_b does not enter the steady state; any positive value will do
     return an.PoroelasticConstants.from_ldpm(cfg["E0"], cfg["alpha"], cfg["b"], 1.0e10)
+
+
+def measured_constants(case: CaseConfig, out_dir: Path, cfg: dict) -> an.PoroelasticConstants:
+    """The lattice's own isotropic E, nu (kinematic test) and its effective Biot
+    coefficient b_eff (free specimen) on the run's mesh, cached in ``out_dir``
+    (:func:`coupler_cli.post.measured.isotropic`; docs/calibration.md)."""
+    m = measured.isotropic(out_dir, measured.run_mesh(case, out_dir), cfg["E0"], cfg["alpha"],
+                           cfg["b"])
+    return an.PoroelasticConstants(E=m["E"], nu=m["nu"], b=m["b_eff"], M_b=1.0e10)
+
+
+def reference_constants(run: CylinderRun) -> dict[str, an.PoroelasticConstants]:
+    """{"affine": ..., "measured": ...}; the latter for a run with mechanics when
+    :func:`coupler_cli.post.measured.wanted`."""
+    refs = {"affine": constants(run.cfg)}
+    if run.ur is not None and measured.wanted(run.cfg["constants"], run.dir):
+        refs["measured"] = measured_constants(run.case, run.dir, run.cfg)
+    return refs
 
 
 # ------------------------------------------------------------------ fields
@@ -190,20 +214,28 @@ def _rel_l2(sim: np.ndarray, ref: np.ndarray) -> float:
     return float(np.linalg.norm(sim[ok] - ref[ok]) / np.linalg.norm(ref[ok]))
 
 
-def cylinder_errors(run: CylinderRun) -> dict:
-    """Errors at the last output time against Eq. 37 and the steady poroelastic solution."""
+def cylinder_errors(run: CylinderRun, refs: dict | None = None) -> dict:
+    """Errors at the last output time against Eq. 37 and the steady poroelastic solution;
+    the displacement against both constant sets (``references``), the primary one
+    (``[post] constants``) also as ``displacement``, ``E_Pa``, ``nu``."""
     cfg, k = run.cfg, run.time.size - 1
-    cons = constants(cfg)
+    refs = reference_constants(run) if refs is None else refs
+    primary = cfg["constants"] if cfg["constants"] in refs else "affine"
+    cons = refs[primary]
     c, p_sim, u_sim = run.profile(k)
     out = {
         "benchmark": "hollow_cylinder", "mode": cfg["mode"],
         "time_s": float(run.flow_time[k]), "mech_time_s": float(run.time[k]),
         "b": cfg["b"], "alpha": cfg["alpha"], "nu": cons.nu, "E_Pa": cons.E,
         "r_i_m": run.r_i, "r_o_m": run.r_o, "p_i_Pa": cfg["p_i"], "p_m_Pa": cfg["p_m"],
-        "bin_centers_m": c.tolist(),
+        "bin_centers_m": c.tolist(), "constants_used": primary,
     }
     if run.ur is not None:
-        out["displacement"] = _displacement_errors(run, cons, c, u_sim, k)
+        out["references"] = {
+            name: {"E_Pa": r.E, "nu": r.nu, "b": r.b,
+                   "displacement": _displacement_errors(run, r, c, u_sim, k)}
+            for name, r in refs.items()}
+        out["displacement"] = out["references"][primary]["displacement"]
     p = run.pressure(k)
     if p is not None:
         p_ref = an.bin_profile(run.r_n, an.hollow_cylinder_pressure(
@@ -270,10 +302,10 @@ def _curve_r(r_i: float, r_o: float, n: int = 200) -> np.ndarray:
     return np.linspace(r_i, r_o, n)
 
 
-def plot_run(run: CylinderRun, err: dict, path: Path) -> Path:
+def plot_run(run: CylinderRun, err: dict, path: Path, cons=None) -> Path:
     plt = _plt()
     cfg = run.cfg
-    cons = constants(cfg)
+    cons = constants(cfg) if cons is None else cons
     r = _curve_r(run.r_i, run.r_o)
     sol = an.hollow_cylinder_steady(r, cons, r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"], p_m=cfg["p_m"])
     c = np.asarray(err["bin_centers_m"])
@@ -303,11 +335,13 @@ def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     case = as_config(case)
     cr = CylinderRun(case, out_dir, setup(case)["n_bins"])
     made = [cr.write_profiles()]
-    err = cylinder_errors(cr)
+    refs = reference_constants(cr)
+    err = cylinder_errors(cr, refs)
     path = Path(out_dir) / "errors.json"
     path.write_text(json.dumps(err, indent=2) + "\n")
     made.append(path)
-    made.append(plot_run(cr, err, Path(out_dir) / "cylinder_profile.png"))
+    made.append(plot_run(cr, err, Path(out_dir) / "cylinder_profile.png",
+                         refs[err["constants_used"]]))
     return made
 
 

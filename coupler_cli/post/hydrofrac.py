@@ -28,7 +28,10 @@ sweep (mode "flow", b = 0), when there is one.
 
 ``[post]`` keys: ``benchmark = "hydrofrac"``, ``n_bins`` (default 10),
 ``tangent`` (default :data:`TANGENT`), ``runaway`` (default :data:`RUNAWAY`),
-``slice`` (half-thickness of the mid-height slice as a fraction of the specimen thickness, default 0.15).
+``slice`` (half-thickness of the mid-height slice as a fraction of the specimen thickness, default 0.15),
+``constants`` (``"affine"``, default, or ``"measured"``: the E of the p_i / E axes is then
+the lattice's own isotropic E on the run's mesh; both are written, ``E_Pa_affine`` and
+``E_Pa_measured``; :mod:`coupler_cli.post.measured`).
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ import numpy as np
 from mldpm_case import Case, CaseConfig, as_config, load
 
 from .. import analytical as an
+from . import measured
 from .cylinder import (
     BORE_TOL,
     N_BINS,
@@ -53,6 +57,7 @@ from .cylinder import (
     setup,
     setup_from,
 )
+from .measured import read_option
 from .results import read_flow, read_mech, write_profiles
 
 #: tangent compliance du/dp, in units of the elastic one, that marks the runaway [-]
@@ -75,6 +80,7 @@ def read(case: Case, sections) -> dict:
     crit = {"runaway": sec.get_float("runaway", RUNAWAY, min_exclusive=0.0, max=100.0),
             "tangent": sec.get_float("tangent", TANGENT, min_exclusive=1.0, max=1e3)}
     slab = sec.get_float("slice", SLICE, min_exclusive=0.0, max=0.5)
+    read_option(sec)              # [post] constants, kept in base["constants"]
     sec.reject_unknown()
     bore = _load_on(sections.get("mech"), "pressure", "inner")
     return {**base, "crit": crit, "slice": slab, "bore_load": bore}
@@ -211,8 +217,16 @@ def moments(peak: dict, u: np.ndarray) -> list[int]:
 
 def errors(hr: HydrofracRun, crit: dict) -> dict:
     cfg = hr.cfg
+    E_aff = an.macroscopic_elastic_constants(cfg["E0"], cfg["alpha"])[0]
+    # the only use of the elastic constants here is the normalisation p_i / E (Fig. 17);
+    # with [post] constants = "measured" it is the lattice's own isotropic E
+    E = {"affine": E_aff}
+    if cfg["constants"] == "measured":
+        E["measured"] = measured.isotropic(hr.dir, measured.run_mesh(hr.case, hr.dir),
+                                           cfg["E0"], cfg["alpha"], cfg["b"])["E"]
     out = {"benchmark": "hydrofrac", "b": cfg["b"], "mode": cfg["mode"], "r_i_m": hr.r_i,
-           "E_Pa": an.macroscopic_elastic_constants(cfg["E0"], cfg["alpha"])[0],
+           "E_Pa": E[cfg["constants"]], "constants_used": cfg["constants"],
+           **{f"E_Pa_{k}": v for k, v in E.items()},
            "times_s": hr.flow_time.tolist(), "mech_times_s": hr.time.tolist(),
            "bore_pressure_Pa": hr.p_bore.tolist()}
     u = hr.bore_displacement()

@@ -8,6 +8,7 @@ A case opts in with::
     top = "top"       # face set of the loaded, drained top (default "top")
     n_bins = 10       # depth bins over [0, L] (default 10)
     fractions = [0.0625, 0.125, 0.25, 0.5, 1.0]   # output times / t_sim (default)
+    constants = "affine"   # or "measured": the primary reference (both are computed)
 
 The load is taken from the typed case (:class:`mldpm_case.CaseConfig`, read by the
 solvers' own section readers), so the reference always matches what was applied:
@@ -30,7 +31,10 @@ Outputs of :func:`run` (one run folder):
   and by ``p*`` in mode 2), of the displacement profile (RMS divided by the
   analytical top displacement) and the relative error of the top settlement (mean
   over the top face's nodes); the analytical profile is averaged over the same
-  samples and bins as the simulated one;
+  samples and bins as the simulated one. ``times`` and ``constants`` are those of
+  the primary reference (``[post] constants``); ``references`` holds both,
+  ``"affine"`` (E(E0, alpha), nu(alpha), b) and ``"measured"`` (the supported
+  column's own drained H and mechanical b_m, :func:`references`);
 - ``terzaghi_profiles.png``: pressure and displacement profiles vs the analytical
   curves (paper Figs. 9-10).
 
@@ -56,6 +60,8 @@ from ..analytical import (
     terzaghi_initial_pressure,
     terzaghi_pressure,
 )
+from . import measured
+from .measured import read_option
 from .results import read_flow, read_mech, read_profiles, write_profiles
 
 #: the paper's output times, as fractions of t_sim (Figs. 9-10)
@@ -84,6 +90,8 @@ class Setup:
     k_time: float
     t_sim: float
     constants: PoroelasticConstants
+    #: ``[post] constants``: the primary reference, "affine" or "measured"
+    constants_source: str = "affine"
 
     @property
     def norm(self) -> float:
@@ -151,6 +159,7 @@ def read(case: Case, sections) -> Setup:
                      for f in fr) or any(b <= a for a, b in zip(fr, fr[1:], strict=False)):
         raise sec.error("fractions", f"must be increasing numbers in (0, 1] (output times / "
                         f"t_sim), got {fr}")
+    source = read_option(sec)
     sec.reject_unknown()
     sched = sections.get("coupling")
     if sched is None:
@@ -193,7 +202,8 @@ def read(case: Case, sections) -> Setup:
                            "remove the load or set its value to 0")
     return Setup(mode=mode, top=top, n_bins=n_bins, fractions=tuple(float(f) for f in fr),
                  load=float(load), rise_time=float(rise), load_kind=kind,
-                 traction=tuple(vec), k_time=sched.k_time, t_sim=sched.t_sim, constants=const)
+                 traction=tuple(vec), k_time=sched.k_time, t_sim=sched.t_sim, constants=const,
+                 constants_source=source)
 
 
 def read_setup(case: Case | CaseConfig) -> Setup:
@@ -219,21 +229,10 @@ class Column:
         return np.clip(self.offset - x @ self.normal, 0.0, self.L)
 
 
-def _mesh(case: CaseConfig, out_dir: Path):
-    from mesh_gen import read_mesh
-
-    summ = out_dir / "summary.json"
-    if summ.is_file():
-        p = json.loads(summ.read_text()).get("mesh_path")
-        if p and Path(p).is_file():
-            return read_mesh(p)
-    from mesh_gen.cache import mesh_for_case
-
-    return mesh_for_case(case)[0]
-
-
-def column(case: CaseConfig, out_dir: Path, top: str) -> Column:
-    mesh = _mesh(case, out_dir)
+def column(case: CaseConfig, out_dir: Path, top: str, mesh=None) -> Column:
+    """The column of the run's mesh (``mesh``, else the one ``out_dir`` used)."""
+    if mesh is None:
+        mesh = measured.run_mesh(case, out_dir)
     if top not in mesh.face_sets:
         raise _err(case, "[post] top", f"no face set {top!r} in the mesh; it has "
                    f"{sorted(mesh.face_sets)}")
@@ -260,12 +259,93 @@ def _frames(times: np.ndarray, wanted: np.ndarray, t_sim: float, what: str) -> n
     return np.array(idx)
 
 
+# ------------------------------------------------------------------ the references
+@dataclass(frozen=True)
+class Reference:
+    """One analytical reference: the 1-D solution of :mod:`coupler_cli.analytical` for
+    ``constants``, its pressure times ``p_scale`` and its displacement times ``u_scale``.
+
+    The 1-D problem with a mechanical Biot coefficient ``b_m`` (total stress
+    ``H e - b_m p``) and a storage coefficient ``b_f`` (``zeta = b_f e + p / M_b``) is the
+    one-coefficient problem with ``b = sqrt(b_m b_f)`` for ``q = p sqrt(b_m / b_f)``:
+    mode 1 (p = 0 on the top) gives ``p = sqrt(b_f / b_m) p_ref`` and ``u = u_ref``,
+    mode 2 (p = p* on the top) ``p = p_ref`` and ``u = sqrt(b_m / b_f) u_ref``; with
+    ``b_m = b_f`` both scales are 1 (docs/calibration.md).
+    """
+
+    name: str
+    constants: PoroelasticConstants
+    p_scale: float = 1.0
+    u_scale: float = 1.0
+    #: what it was built from (for errors.json)
+    source: dict | None = None
+
+    def pressure(self, z, t, **kw) -> np.ndarray:
+        return self.p_scale * terzaghi_pressure(z, t, self.constants, **kw)
+
+    def displacement(self, z, t, **kw) -> np.ndarray:
+        return self.u_scale * terzaghi_displacement(z, t, self.constants, **kw)
+
+    def norm(self, mode: int, load: float) -> float:
+        """p0 (mode 1) or p* (mode 2) of this reference [Pa]."""
+        if mode == 1:
+            return self.p_scale * terzaghi_initial_pressure(self.constants, load)
+        return load
+
+    def as_dict(self) -> dict:
+        c = self.constants
+        return {"E": c.E, "nu": c.nu, "b": c.b, "M_b": c.M_b, "mobility": c.mobility,
+                "H": c.oedometric_modulus, "H_u": c.undrained_oedometric_modulus,
+                "consolidation_coefficient": c.consolidation_coefficient,
+                "loading_efficiency": c.loading_efficiency * self.p_scale,
+                "p_scale": self.p_scale, "u_scale": self.u_scale,
+                **({"measured": self.source} if self.source else {})}
+
+
+def measured_reference(s: Setup, H: float, b_m: float) -> Reference:
+    """The reference for a column of drained modulus ``H`` [Pa] and mechanical Biot
+    coefficient ``b_m``, the storage keeping the case's b (:class:`Reference`)."""
+    a = s.constants
+    b_f = a.b
+    nu = a.nu                      # the 1-D solution depends on H alone, not on nu
+    E = H * (1.0 + nu) * (1.0 - 2.0 * nu) / (1.0 - nu)
+    if b_f > 0.0 and b_m > 0.0:
+        b, r = float(np.sqrt(b_m * b_f)), float(np.sqrt(b_f / b_m))
+    else:
+        b, r = 0.0, 1.0
+    c = PoroelasticConstants(E=E, nu=nu, b=b, M_b=a.M_b, mobility=a.mobility)
+    return Reference("measured", c, p_scale=r if s.mode == 1 else 1.0,
+                     u_scale=1.0 / r if s.mode == 2 else 1.0)
+
+
+def references(case: CaseConfig, s: Setup, out_dir: Path, mesh, col: Column) -> dict:
+    """{"affine": ..., "measured": ...}: Table 1's constants, and the column's own drained
+    H and b_m from the virtual tests with the case's supports on the run's mesh
+    (:func:`coupler_cli.post.measured.column`, cached in ``out_dir``)."""
+    mat = case.mech.material
+    m = measured.column(out_dir, mesh, case.mech.bcs, s.top, col, mat.E0, mat.alpha,
+                        s.constants.b)
+    ref = measured_reference(s, m["H"], m["b_m"])
+    return {"affine": Reference("affine", s.constants),
+            "measured": Reference(ref.name, ref.constants, ref.p_scale, ref.u_scale, m)}
+
+
+def _rms(a: np.ndarray, b: np.ndarray) -> float:
+    ok = np.isfinite(a) & np.isfinite(b)
+    return float(np.sqrt(np.mean((a[ok] - b[ok]) ** 2)))
+
+
 def evaluate(case: Case | CaseConfig, out_dir: Path) -> dict:
-    """Profiles and errors of one finished run (arrays and numbers, SI)."""
+    """Profiles and errors of one finished run (arrays and numbers, SI), against both
+    references; ``errors["times"]`` and the profiles' ``p_ana``, ``u_ana`` are those of
+    the primary one (``[post] constants``)."""
     case = as_config(case)
     s = read_setup(case)
     out_dir = Path(out_dir)
-    col = column(case, out_dir, s.top)
+    mesh = measured.run_mesh(case, out_dir)
+    col = column(case, out_dir, s.top, mesh)
+    refs = references(case, s, out_dir, mesh, col)
+    primary = s.constants_source
     load = s.load
     if s.mode == 1 and s.load_kind == "traction":
         load = float(-np.dot(s.traction, col.normal))
@@ -278,52 +358,49 @@ def evaluate(case: Case | CaseConfig, out_dir: Path) -> dict:
     edges = np.linspace(0.0, col.L, s.n_bins + 1)
     z_p = col.depth(flow.node_coords[:n_tets])
     z_u = col.depth(mech.coords)
-    top_nodes = col.top_nodes
     kw = dict(mode=s.mode, load=load, L=col.L, rise_time=s.rise_time)
-    c = s.constants
-    norm = terzaghi_initial_pressure(c, load) if s.mode == 1 else load
-    rows, per_time = [], []
+    rows = []
+    per_time = {name: [] for name in refs}
     prof = {"depth": None, "p_sim": [], "p_ana": [], "u_sim": [], "u_ana": []}
     for j, t in enumerate(t_phys):
         p = flow.pressure[kf[j], :n_tets]
         u = -(mech.displacement[km[j]] @ col.normal)
-        pa = terzaghi_pressure(z_p, t, c, **kw)
-        ua = terzaghi_displacement(z_u, t, c, **kw)
-        centers, pb, _ = bin_profile(z_p, np.stack([p, pa], axis=1), edges)
-        _, ub, _ = bin_profile(z_u, np.stack([u, ua], axis=1), edges)
-        prof["depth"] = centers
-        for key, v in (("p_sim", pb[:, 0]), ("p_ana", pb[:, 1]), ("u_sim", ub[:, 0]),
-                       ("u_ana", ub[:, 1])):
-            prof[key].append(v)
-        for zc, pv, uv in zip(centers, pb[:, 0], ub[:, 0], strict=True):
-            rows.append((t, zc, pv, uv))
-        ok_p = np.isfinite(pb).all(axis=1)
-        ok_u = np.isfinite(ub).all(axis=1)
-        u_top = float(np.mean(u[top_nodes]))
-        u_top_ana = float(terzaghi_displacement(0.0, t, c, **kw))
-        per_time.append({
-            "fraction": s.fractions[j], "time_mech_s": float(wanted[j]), "time_s": float(t),
-            "pressure_rel_l2": float(np.sqrt(np.mean((pb[ok_p, 0] - pb[ok_p, 1]) ** 2)) / abs(norm)),
-            "displacement_rel_l2": float(np.sqrt(np.mean((ub[ok_u, 0] - ub[ok_u, 1]) ** 2))
-                                         / abs(u_top_ana)),
-            "settlement_m": u_top, "settlement_analytical_m": u_top_ana,
-            "settlement_rel_err": abs(u_top - u_top_ana) / abs(u_top_ana),
-        })
+        u_top = float(np.mean(u[col.top_nodes]))
+        for name, ref in refs.items():
+            pa, ua = ref.pressure(z_p, t, **kw), ref.displacement(z_u, t, **kw)
+            centers, pb, _ = bin_profile(z_p, np.stack([p, pa], axis=1), edges)
+            _, ub, _ = bin_profile(z_u, np.stack([u, ua], axis=1), edges)
+            u_top_ana = float(ref.displacement(0.0, t, **kw))
+            per_time[name].append({
+                "fraction": s.fractions[j], "time_mech_s": float(wanted[j]), "time_s": float(t),
+                "pressure_rel_l2": _rms(pb[:, 0], pb[:, 1]) / abs(ref.norm(s.mode, load)),
+                "displacement_rel_l2": _rms(ub[:, 0], ub[:, 1]) / abs(u_top_ana),
+                "settlement_m": u_top, "settlement_analytical_m": u_top_ana,
+                "settlement_rel_err": abs(u_top - u_top_ana) / abs(u_top_ana),
+            })
+            if name != primary:
+                continue
+            prof["depth"] = centers
+            for key, v in (("p_sim", pb[:, 0]), ("p_ana", pb[:, 1]), ("u_sim", ub[:, 0]),
+                           ("u_ana", ub[:, 1])):
+                prof[key].append(v)
+            for zc, pv, uv in zip(centers, pb[:, 0], ub[:, 0], strict=True):
+                rows.append((t, zc, pv, uv))
+    ref = refs[primary]
     errors = {
         "benchmark": "terzaghi", "mode": s.mode, "load_Pa": load,
-        "pressure_norm_Pa": norm, "rise_time_s": s.rise_time, "L_m": col.L,
+        "pressure_norm_Pa": ref.norm(s.mode, load), "rise_time_s": s.rise_time, "L_m": col.L,
         "n_bins": s.n_bins, "k_time": s.k_time, "t_sim_mech_s": s.t_sim,
         "reference": "ramp" if s.rise_time > 0 else "step",
-        "constants": {"E": c.E, "nu": c.nu, "b": c.b, "M_b": c.M_b, "mobility": c.mobility,
-                      "H": c.oedometric_modulus, "H_u": c.undrained_oedometric_modulus,
-                      "consolidation_coefficient": c.consolidation_coefficient,
-                      "loading_efficiency": c.loading_efficiency},
+        "constants_used": primary, "constants": ref.as_dict(),
         "counts": _counts(out_dir),
-        "times": per_time,
+        "times": per_time[primary],
+        "references": {name: {"constants": r.as_dict(), "pressure_norm_Pa": r.norm(s.mode, load),
+                              "times": per_time[name]} for name, r in refs.items()},
     }
     prof = {k: (np.array(v) if k != "depth" else v) for k, v in prof.items()}
     return {"setup": s, "errors": errors, "rows": rows, "profiles": prof, "t_phys": t_phys,
-            "column": col, "load": load}
+            "column": col, "load": load, "reference": ref}
 
 
 def _counts(out_dir: Path) -> dict:
@@ -336,8 +413,11 @@ def _counts(out_dir: Path) -> dict:
 
 def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
-    case = as_config(case)
-    ev = evaluate(case, out_dir)
+    return _write_run(out_dir, evaluate(as_config(case), out_dir))
+
+
+def _write_run(out_dir: Path, ev: dict) -> list[Path]:
+    """``profiles.csv``, ``errors.json`` and the figure of one evaluated run."""
     made = [write_profiles(out_dir / PROFILES, ev["rows"])]
     (out_dir / ERRORS).write_text(json.dumps(ev["errors"], indent=2) + "\n")
     made.append(out_dir / ERRORS)
@@ -350,15 +430,17 @@ def _analytical_curves(ev: dict, n: int = 101):
     s, col = ev["setup"], ev["column"]
     z = np.linspace(0.0, col.L, n)
     kw = dict(mode=s.mode, load=ev["load"], L=col.L, rise_time=s.rise_time)
-    p = [terzaghi_pressure(z, t, s.constants, **kw) for t in ev["t_phys"]]
-    u = [terzaghi_displacement(z, t, s.constants, **kw) for t in ev["t_phys"]]
+    ref = ev["reference"]
+    p = [ref.pressure(z, t, **kw) for t in ev["t_phys"]]
+    u = [ref.displacement(z, t, **kw) for t in ev["t_phys"]]
     return z / col.L, np.array(p), np.array(u)
 
 
 def _title(s: Setup) -> str:
     what = "traction $t^*$" if s.mode == 1 else "fluid pressure $p^*$"
     ref = (f"ramp $t_r$ = {s.rise_time / s.k_time:g} s mech" if s.rise_time > 0 else "step")
-    return f"Terzaghi mode {s.mode} ({what}), reference: {ref}"
+    return (f"Terzaghi mode {s.mode} ({what}), reference: {ref}, "
+            f"{s.constants_source} constants")
 
 
 def plot_profiles(path: Path, ev: dict, spread: tuple | None = None, label: str = "") -> Path:
@@ -415,8 +497,34 @@ def _group_key(values: dict) -> str:
     return ",".join(f"{k}={v}" for k, v in rest.items())
 
 
+def _seed_stats(evs: list[dict], ref: str) -> list[dict]:
+    """Per output time, mean/min/max over the seeds of each error against ``ref``, and the
+    error of the seed-mean top settlement (against the seed-mean reference settlement)."""
+    table = []
+    for j, f in enumerate(evs[0]["setup"].fractions):
+        ts = [e["errors"]["references"][ref]["times"][j] for e in evs]
+        row = {"fraction": f, "time_s": ts[0]["time_s"]}
+        for name in ("pressure_rel_l2", "displacement_rel_l2", "settlement_rel_err"):
+            v = np.array([t[name] for t in ts])
+            row[name] = {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max())}
+        st = np.mean([t["settlement_m"] for t in ts])
+        sa = np.mean([t["settlement_analytical_m"] for t in ts])
+        row["settlement_of_mean_rel_err"] = float(abs(st - sa) / abs(sa))
+        table.append(row)
+    return table
+
+
+def _current(errors_json: Path) -> bool:
+    try:
+        return "references" in json.loads(errors_json.read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
 def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> list[Path]:
-    """Mean of the seeds (with min/max) per group of variants differing only in mesh.seed."""
+    """Mean of the seeds (with min/max) per group of variants differing only in mesh.seed;
+    a variant's own outputs (:func:`run`) are written where missing or without both
+    reference sets (written before ``references`` existed)."""
     out_dir = Path(out_dir)
     groups: dict[str, list[dict]] = {}
     for r in results:
@@ -427,10 +535,10 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
         evs = []
         for r in members:
             d = out_dir / r["dir"]
-            vcase = load(d / "case.toml")
-            evs.append(evaluate(vcase, d))
-            if not (d / PROFILES).is_file():
-                run(vcase, d)
+            ev = evaluate(load(d / "case.toml"), d)
+            if not _current(d / ERRORS):
+                _write_run(d, ev)
+            evs.append(ev)
         ev0 = evs[0]
         stack = {k: np.array([e["profiles"][k] for e in evs]) for k in ("p_sim", "u_sim")}
         mean_prof = dict(ev0["profiles"])
@@ -438,26 +546,20 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
         mean_prof["u_sim"] = stack["u_sim"].mean(axis=0)
         spread = (stack["p_sim"].min(axis=0), stack["p_sim"].max(axis=0),
                   stack["u_sim"].min(axis=0), stack["u_sim"].max(axis=0))
-        table = []
-        for j, f in enumerate(ev0["setup"].fractions):
-            row = {"fraction": f, "time_s": float(ev0["t_phys"][j])}
-            for name in ("pressure_rel_l2", "displacement_rel_l2", "settlement_rel_err"):
-                v = np.array([e["errors"]["times"][j][name] for e in evs])
-                row[name] = {"mean": float(v.mean()), "min": float(v.min()), "max": float(v.max())}
-            # the error of the seed-mean profile itself
-            pm, pa = mean_prof["p_sim"][j], np.mean([e["profiles"]["p_ana"][j] for e in evs], axis=0)
-            ok = np.isfinite(pm) & np.isfinite(pa)
-            row["pressure_rel_l2_of_mean"] = float(np.sqrt(np.mean((pm[ok] - pa[ok]) ** 2))
-                                                   / abs(ev0["errors"]["pressure_norm_Pa"]))
-            st = np.array([e["errors"]["times"][j]["settlement_m"] for e in evs])
-            sa = ev0["errors"]["times"][j]["settlement_analytical_m"]
-            row["settlement_of_mean_rel_err"] = float(abs(st.mean() - sa) / abs(sa))
-            table.append(row)
+        primary = ev0["setup"].constants_source
+        table = _seed_stats(evs, primary)
+        norm = np.mean([abs(e["errors"]["pressure_norm_Pa"]) for e in evs])
+        for j, row in enumerate(table):
+            # the error of the seed-mean profile itself (primary reference)
+            pa = np.mean([e["profiles"]["p_ana"][j] for e in evs], axis=0)
+            row["pressure_rel_l2_of_mean"] = _rms(mean_prof["p_sim"][j], pa) / norm
         name = f"group{gi + 1}" if len(groups) > 1 else "all"
         summary[key or name] = {
             "seeds": [r["values"].get("mesh.seed") for r in members],
             "dirs": [r["dir"] for r in members], "mode": ev0["setup"].mode,
-            "counts": [e["errors"]["counts"] for e in evs], "times": table,
+            "counts": [e["errors"]["counts"] for e in evs], "constants_used": primary,
+            "times": table,
+            "references": {ref: _seed_stats(evs, ref) for ref in ev0["errors"]["references"]},
         }
         fig = out_dir / f"terzaghi_mean_mode{ev0['setup'].mode}"\
                         f"{'' if len(groups) == 1 else '_' + name}.png"

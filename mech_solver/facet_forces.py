@@ -1,7 +1,9 @@
 """The facet loop of one explicit step: strains (Eq. 1) -> facet law (Eqs. 2-7) -> forces (Eqs. 9-10).
 
-One fused kernel visits every tet, computes its volumetric strain e_V from its
-four nodes, then its twelve facets: the displacement jump at the facet centroid,
+One fused kernel visits every tet, computes its relative volume change
+(V - V0)/V0 from its four displaced nodes (the compaction law's measure; the
+linearised trace e_V is recorded for the flow, :mod:`mech_solver.kinematics`),
+then its twelve facets: the displacement jump at the facet centroid,
 the strains e_N, e_M, e_L, the law (:func:`mech_solver.law.kernel.facet_law`, which
 updates the facet's history row in place), and the facet force ``A t`` with its
 moments about both particles.
@@ -37,7 +39,7 @@ import numpy as np
 from numba import njit, prange
 
 from .config import NJIT_PARALLEL, NJIT_SERIAL
-from .kinematics import _jump
+from .kinematics import _jump, _tet_volume_change
 from .law.kernel import facet_law
 
 #: columns of the packed per-facet geometry row
@@ -78,16 +80,6 @@ def _add_pair(a, i, j, cx, cy, cz, coords, fx, fy, fz):
     a[j, 3] -= rjy * fz - rjz * fy
     a[j, 4] -= rjz * fx - rjx * fz
     a[j, 5] -= rjx * fy - rjy * fx
-
-
-@njit(inline="always", **NJIT_SERIAL)
-def _tet_ev(dof, tet_nodes, tet_grad, t):
-    s = 0.0
-    for a in range(4):
-        p = tet_nodes[t, a]
-        s += (dof[p, 0] * tet_grad[t, 3 * a] + dof[p, 1] * tet_grad[t, 3 * a + 1]
-              + dof[p, 2] * tet_grad[t, 3 * a + 2])
-    return s
 
 
 @njit(inline="always", **NJIT_SERIAL)
@@ -148,7 +140,8 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
         t0 = (n_tets * c) // n_chunks
         t1 = (n_tets * (c + 1)) // n_chunks
         for t in range(t0, t1):
-            ev = 0.0
+            # the flow's linearised e_V (recorded) and the law's current-volume dV/V0
+            ev, dv = _tet_volume_change(dof, tet_nodes, tet_grad, t)
             for q in range(4):
                 p = tet_nodes[t, q]
                 ux = dof[p, 0]
@@ -160,8 +153,6 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
                 x = coords[p, 0]
                 y = coords[p, 1]
                 z = coords[p, 2]
-                ev += ux * tet_grad[t, 3 * q] + uy * tet_grad[t, 3 * q + 1] \
-                    + uz * tet_grad[t, 3 * q + 2]
                 loc[q, 0] = ux - (ty * z - tz * y)
                 loc[q, 1] = uy - (tz * x - tx * z)
                 loc[q, 2] = uz - (tx * y - ty * x)
@@ -187,7 +178,7 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
                 jz = loc[lj, 2] - loc[li, 2] + dtx * cy - dty * cx
                 (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz,
                  ell) = _frame_strains(geom, k, jx, jy, jz)
-                tN, tM, tL, dN, dM, dL = facet_law(eN, eM, eL, ev, ell, params, history, k)
+                tN, tM, tL, dN, dM, dL = facet_law(eN, eM, eL, dv, ell, params, history, k)
                 A = geom[k, 9]
                 fx = A * (tN * nx + tM * mx + tL * lx)
                 fy = A * (tN * ny + tM * my + tL * ly)
@@ -261,14 +252,14 @@ def _facet_forces_store(dof, coords, facet_particles, geom, tet_nodes, tet_grad,
     """The same fused loop, writing each facet's force ``A t`` to ``force`` (n_facets, 3)."""
     n_tets = tet_nodes.shape[0]
     for t in prange(n_tets):
-        ev = _tet_ev(dof, tet_nodes, tet_grad, t)
+        dv = _tet_volume_change(dof, tet_nodes, tet_grad, t)[1]
         for q in range(12):
             k = 12 * t + q
             i = facet_particles[k, 0]
             j = facet_particles[k, 1]
             (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz,
              ell) = _strains(dof, coords, i, j, geom, k)
-            tN, tM, tL, _, _, _ = facet_law(eN, eM, eL, ev, ell, params, history, k)
+            tN, tM, tL, _, _, _ = facet_law(eN, eM, eL, dv, ell, params, history, k)
             A = geom[k, 9]
             force[k, 0] = A * (tN * nx + tM * mx + tL * lx)
             force[k, 1] = A * (tN * ny + tM * my + tL * ly)
@@ -394,7 +385,7 @@ class FacetArrays(NamedTuple):
     tet_nodes : (n_tets, 4) int64
         Nodes of each tet; facets ``12 t .. 12 t + 11`` belong to tet t.
     tet_grad : (n_tets, 12) float64
-        Shape-function gradients of each tet's 4 nodes [1/m] (e_V = sum grad . u).
+        Shape-function gradients of each tet's 4 nodes [1/m] (H = sum u (x) grad N).
     params : (N_PARAMS,) float64
         ``MaterialParams.to_array()`` (units per entry: :mod:`mech_solver.law.params`).
     history : (n_facets, N_HISTORY) float64
@@ -447,7 +438,7 @@ class FacetRecord(NamedTuple):
     opening : (n_facets, 3) float64
         Crack openings delta_N, delta_M, delta_L [m] (Eq. 5).
     volumetric_strain : (n_tets,) float64
-        Relative volume change of each tet [-].
+        Linearised volumetric strain tr H of each tet [-] (what the flow receives).
     """
 
     strain: np.ndarray

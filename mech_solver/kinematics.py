@@ -17,10 +17,19 @@ and the strains of Eq. 1 (Cusatis et al. 2011, Part I, Eq. 4)::
 with ``n`` the unit edge direction I -> J (``Facets.normal``), ``m``, ``l = n x m``
 the in-plane pair and ``ell`` the edge length. Positive ``e_N`` opens the facet.
 
-The volumetric strain of tet ``t`` is that of the linear tetrahedron through
-its four nodes, ``e_V = sum_a u_a . grad N_a`` (trace of the constant
-displacement gradient), which the compaction law (Eq. 6) and the flow coupling
-(Eq. 11) use.
+Two volumetric measures of tet ``t`` come from the constant displacement
+gradient ``H = sum_a u_a (x) grad N_a`` of the linear tetrahedron through its
+four nodes:
+
+* the linearised volumetric strain ``e_V = tr H = sum_a u_a . grad N_a``, which
+  the flow coupling (Eq. 11, the storage ``b V de_V``) and the results use;
+* the relative change of the current volume, ``(V - V0) / V0 = det(I + H) - 1
+  = tr H + I_2(H) + det H`` (exact for the tet's four nodes; ``I_2`` the sum of
+  the principal 2 x 2 minors), which the compaction law (Eq. 6) receives and
+  divides by 3 (C2011's ``e_V = (V - V0) / (3 V0)``).
+
+They differ at second order: a hydrostatic ``e`` per axis gives ``3 e`` and
+``(1 + e)^3 - 1`` (-0.15 and -0.1426 at ``e = -0.05``).
 """
 
 from __future__ import annotations
@@ -83,6 +92,42 @@ def _tet_volumetric_strain(dof, tet_nodes, shape_gradients, out):
         out[t] = s
 
 
+@njit(inline="always", **NJIT_SERIAL)
+def _tet_volume_change(dof, tet_nodes, shape_gradients, t):
+    """(tr H, det(I + H) - 1) [-] of tet t: linearised strain and relative volume change."""
+    h00 = h01 = h02 = h10 = h11 = h12 = h20 = h21 = h22 = 0.0
+    for a in range(4):
+        p = tet_nodes[t, a]
+        gx = shape_gradients[t, 3 * a]
+        gy = shape_gradients[t, 3 * a + 1]
+        gz = shape_gradients[t, 3 * a + 2]
+        ux = dof[p, 0]
+        uy = dof[p, 1]
+        uz = dof[p, 2]
+        h00 += ux * gx
+        h01 += ux * gy
+        h02 += ux * gz
+        h10 += uy * gx
+        h11 += uy * gy
+        h12 += uy * gz
+        h20 += uz * gx
+        h21 += uz * gy
+        h22 += uz * gz
+    trace = h00 + h11 + h22
+    # det(I + H) - 1 = tr H + I_2(H) + det H, summed without the cancellation of det - 1
+    minors = (h11 * h22 - h12 * h21) + (h00 * h22 - h02 * h20) + (h00 * h11 - h01 * h10)
+    det = (h00 * (h11 * h22 - h12 * h21) - h01 * (h10 * h22 - h12 * h20)
+           + h02 * (h10 * h21 - h11 * h20))
+    return trace, trace + minors + det
+
+
+@njit(**NJIT_PARALLEL)
+def _tet_volume_changes(dof, tet_nodes, shape_gradients, out):
+    """(V - V0) / V0 [-] of every linear tet into ``out`` (n_tets,)."""
+    for t in prange(tet_nodes.shape[0]):
+        out[t] = _tet_volume_change(dof, tet_nodes, shape_gradients, t)[1]
+
+
 def tet_shape_gradients(coords: np.ndarray, tet_nodes: np.ndarray) -> np.ndarray:
     """Gradients of the four linear shape functions of every tet.
 
@@ -135,7 +180,8 @@ def facet_strains(mesh, dof: np.ndarray) -> np.ndarray:
 
 def tet_volumetric_strain(mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
                           ) -> np.ndarray:
-    """Volumetric strain e_V [-] of every tet (linear tet through its four nodes).
+    """Linearised volumetric strain e_V = tr H [-] of every tet (linear tet through its four
+    nodes; the flow coupling's measure, :func:`tet_volume_change` is the compaction law's).
 
     Parameters
     ----------
@@ -147,9 +193,25 @@ def tet_volumetric_strain(mesh, dof: np.ndarray, shape_gradients: np.ndarray | N
     -------
     (n_tets,) float64
     """
+    return _per_tet(_tet_volumetric_strain, mesh, dof, shape_gradients)
+
+
+def _per_tet(kernel, mesh, dof, shape_gradients) -> np.ndarray:
+    """One value per tet from ``kernel(dof, tet_nodes, shape_gradients, out)``."""
     dof = _as_dof(dof, mesh.particles.n)
     if shape_gradients is None:
         shape_gradients = tet_shape_gradients(mesh.particles.coords, mesh.tets.nodes)
     out = np.empty(mesh.tets.n)
-    _tet_volumetric_strain(dof, mesh.tets.nodes, shape_gradients, out)
+    kernel(dof, mesh.tets.nodes, shape_gradients, out)
     return out
+
+
+def tet_volume_change(mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
+                      ) -> np.ndarray:
+    """Relative change of the current volume ``(V - V0) / V0`` [-] of every tet.
+
+    The exact volume of the tet through the four displaced nodes (rotations
+    unused); the compaction law's e_V is one third of it. Arguments as
+    :func:`tet_volumetric_strain`; returns (n_tets,) float64.
+    """
+    return _per_tet(_tet_volume_changes, mesh, dof, shape_gradients)

@@ -18,8 +18,12 @@ change, e_V = (V - V0) / (3 V0), so that a hydrostatic strain e_ij = e delta_ij
 gives e_V = e_N = e and e_D = 0 (Chrono's ChElementLDPM and the
 Cusatis-Rezakhani facet law in jax-ldpm divide by 3 the same way). The
 functions below take this e_V; :func:`mech_solver.law.facet_update` receives the
-tet's relative volume change Delta V / V0 (the trace of the linear tet's strain,
-which the flow coupling also uses) and divides it by 3.
+tet's relative volume change (V - V0) / V0 and divides it by 3. The facet loop
+computes it from the current volume of the tet through its four displaced nodes,
+det(I + H) - 1 with H the tet's displacement gradient
+(:func:`mech_solver.kinematics.tet_volume_change`), not from the linearised trace
+tr H that the flow storage uses; the two differ at second order (a hydrostatic
+-5 % per axis: e_V = -4.75 % against -5 %).
 
     sigma_bc = sigma_c0                                  for -e_DV <= e_c0
              = sigma_c0 + (-e_DV - e_c0) H_c(r_DV)       for e_c0 < -e_DV <= e_c1

@@ -103,9 +103,10 @@ def facet_law(eN, eM, eL, eV, ell, p, hist, k):
     eN, eM, eL : float
         Total facet strains at the new step (Eq. 1) [-].
     eV : float
-        Relative volume change Delta V / V0 of the facet's tet, tension positive
-        [-] (the trace of the linear tet's strain, :mod:`mech_solver.kinematics`).
-        The compaction law (Eq. 6) uses C2011's e_V = Delta V / (3 V0).
+        Relative change of the current volume of the facet's tet, (V - V0) / V0,
+        tension positive [-] (``det(I + H) - 1`` of the four displaced nodes,
+        :func:`mech_solver.kinematics.tet_volume_change`). The compaction law
+        (Eq. 6) uses C2011's e_V = (V - V0) / (3 V0).
     ell : float
         Edge length of the facet's lattice element [m] (H_t regularisation).
     p : float64[N_PARAMS]

@@ -26,35 +26,54 @@ def _runs(folder: Path) -> list[Path]:
     return [folder]
 
 
-def _groups(folder: Path) -> list[tuple[str, int, list]]:
-    """[(label, mode, rows)] with rows of (fraction, p mean, p min, p max, u mean, u min, u max)."""
+def _rows(times: list[dict], pick) -> list:
+    """(fraction, p mean, p min, p max, u mean, u min, u max) per output time."""
+    return [(t["fraction"], *pick(t["pressure_rel_l2"]), *pick(t["settlement_rel_err"]))
+            for t in times]
+
+
+def _stats(v) -> tuple:
+    return (v["mean"], v["min"], v["max"]) if isinstance(v, dict) else (v, v, v)
+
+
+def _groups(folder: Path) -> list[tuple[str, int, dict]]:
+    """[(label, mode, {reference: rows})], rows as :func:`_rows`; the references are
+    "affine" and "measured" where the folder has both (``[post] constants``)."""
     if (folder / "errors_mean.json").is_file():
         out = []
         for key, g in json.loads((folder / "errors_mean.json").read_text()).items():
-            rows = [(t["fraction"], *(t["pressure_rel_l2"][k] for k in ("mean", "min", "max")),
-                     *(t["settlement_rel_err"][k] for k in ("mean", "min", "max")))
-                    for t in g["times"]]
-            out.append((f"{folder.name} {key}".strip(), g["mode"], rows))
+            refs = g.get("references") or {"affine": g["times"]}
+            out.append((f"{folder.name} {key}".strip(), g["mode"],
+                        {r: _rows(t, _stats) for r, t in refs.items()}))
         return out
     e = json.loads((folder / "errors.json").read_text())
-    rows = [(t["fraction"], t["pressure_rel_l2"], t["pressure_rel_l2"], t["pressure_rel_l2"],
-             t["settlement_rel_err"], t["settlement_rel_err"], t["settlement_rel_err"])
-            for t in e["times"]]
-    return [(folder.name, e["mode"], rows)]
+    refs = {r: v["times"] for r, v in e["references"].items()} if "references" in e \
+        else {"affine": e["times"]}
+    return [(folder.name, e["mode"], {r: _rows(t, _stats) for r, t in refs.items()})]
 
 
 def _pct(x: float) -> str:
     return f"{100 * x:.1f}"
 
 
+def _cell(row, i: int) -> str:
+    m, lo, hi = row[i:i + 3]
+    return f"{_pct(m)}" if lo == hi else f"{_pct(m)} ({_pct(lo)}-{_pct(hi)})"
+
+
 def error_table(folders: list[Path]) -> str:
-    lines = ["| run | mode | t/t_sim | pressure rel. L2 [%] mean (min-max) | top settlement "
-             "rel. err. [%] mean (min-max) |", "|---|---|---|---|---|"]
+    """Pressure and settlement errors against the affine and, where written, the measured
+    constants (docs/calibration.md)."""
+    lines = ["| run | mode | t/t_sim | pressure rel. L2 [%]: affine | measured | top settlement "
+             "rel. err. [%]: affine | measured |", "|---|---|---|---|---|---|---|"]
     for f in folders:
-        for label, mode, rows in _groups(f):
-            for fr, pm, pl, ph, um, ul, uh in rows:
-                lines.append(f"| {label} | {mode} | 1/{round(1 / fr)} | {_pct(pm)} ({_pct(pl)}-"
-                             f"{_pct(ph)}) | {_pct(um)} ({_pct(ul)}-{_pct(uh)}) |")
+        for label, mode, refs in _groups(f):
+            aff, mea = refs["affine"], refs.get("measured")
+            for j, ra in enumerate(aff):
+                rm = mea[j] if mea else None
+                lines.append(f"| {label} | {mode} | 1/{round(1 / ra[0])} | {_cell(ra, 1)} | "
+                             f"{_cell(rm, 1) if rm else '-'} | {_cell(ra, 4)} | "
+                             f"{_cell(rm, 4) if rm else '-'} |")
     return "\n".join(lines)
 
 

@@ -53,11 +53,12 @@ from types import SimpleNamespace
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")          # as mldpm-mech (mech_solver/cli.py)
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", d) for d in ("", "tests")]
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
+from reference.cases import prism_mesh_toml  # noqa: E402
 
 from mech_solver.law import N_HISTORY  # noqa: E402
 from mech_solver.law.kernel import H_EN_MAX, H_EN_MIN, H_ET2_MAX  # noqa: E402
@@ -85,17 +86,8 @@ xdmf = false
 scatter = "{{scatter}}"
 """
 
-TERZAGHI_MESH = """
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.5, 0.1, 0.1]
-[mesh.aggregates]
-d_min = 0.010
-d_max = 0.020
-n_F = 0.5
-volume_fraction = 0.56
-"""
+TERZAGHI_MESH = prism_mesh_toml((0.5, 0.1, 0.1), seed=1, d_min=0.010, d_max=0.020,
+                                volume_fraction=0.56, n_F=0.5)
 
 #: stretch along x as a multiple of the tensile limit strain sigma_t / E0
 STATES = {"elastic": 0.5, "fracturing": 1.15, "heavy": 2.0}

@@ -34,51 +34,18 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-CASE = """
-[mesh]
-geometry = "prism"
-seed = 1
-size = [{sx}, {sy}, {sz}]
-[mesh.aggregates]
-d_min = 0.006
-d_max = 0.012
-volume_fraction = 0.5
-[mech.material]
-rho_s = 2400.0
-E0 = 3.0e10
-alpha = 0.25
-sigma_t = 3.0e6
-l_t = 0.05
-r_st = 2.7
-[mech.time]
-mass_damping = 2.0e4
-[mech.output]
-xdmf = false
-[[mech.bc]]
-name = "bottom"
-set = "bottom"
-components = ["all"]
-[[mech.bc]]
-name = "top"
-set = "top"
-components = ["uz"]
-kind = "displacement"
-value = {u}
-history = "ramp"
-rise_time = {rise}
-[coupling]
-t_sim = {rise}
-n_sync = 1
-"""
+sys.path[:0] = [str(REPO), str(REPO / "tests")]
+from reference.cases import fixed, mech_bcs_toml, prism_mesh_toml, pulled  # noqa: E402
+from test_mech_mpi import CONCRETE  # noqa: E402
 
 
 def case_text(size, law: str) -> str:
-    sx, sy, sz = size
-    if law == "elastic":
-        return CASE.format(sx=sx, sy=sy, sz=sz, u=-2e-5 * sz, rise=1e-3)
-    return CASE.format(sx=sx, sy=sy, sz=sz, u=4e-4 * sz, rise=2e-3)
+    """The prism of tests/test_mech_mpi.py's ``fracture`` case at ``size`` [m]: compressed
+    within the elastic range (``elastic``) or pulled past the peak (``fracture``)."""
+    u, rise = (-2e-5 * size[2], 1e-3) if law == "elastic" else (4e-4 * size[2], 2e-3)
+    return (prism_mesh_toml(size, seed=1, d_min=0.006, d_max=0.012) + CONCRETE
+            + mech_bcs_toml(fixed("bottom"), pulled("top", "uz", u, rise_time=rise))
+            + f"[coupling]\nt_sim = {rise}\nn_sync = 1\n")
 
 
 def _uptime() -> str:

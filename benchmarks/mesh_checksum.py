@@ -23,22 +23,16 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
-sys.path.insert(0, str(HERE.parent))
+sys.path[:0] = [str(HERE.parent), str(HERE.parent / "tests")]
+
+from reference.cases import prism_mesh_toml  # noqa: E402
 
 from mesh_gen.build import build_mesh  # noqa: E402
 from mesh_gen.io import GROUPS, dataset_checksum, read_mesh, write_mesh  # noqa: E402
 from mldpm_case import Case  # noqa: E402
 
-MILLION = """
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.1, 0.1, 0.6]
-[mesh.aggregates]
-d_min = 0.004
-d_max = 0.012
-volume_fraction = 0.6
-"""
+MILLION = prism_mesh_toml((0.1, 0.1, 0.6), seed=1, d_min=0.004, d_max=0.012,
+                          volume_fraction=0.6)
 
 
 def _paper_mesh():

@@ -23,26 +23,24 @@ from pathlib import Path
 # "import mesh_gen" finds the package, not this script
 HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
-sys.path.insert(0, str(HERE.parent))
+sys.path[:0] = [str(HERE.parent), str(HERE.parent / "tests")]
+
+from reference.cases import prism_mesh_toml  # noqa: E402
 
 from mesh_gen import build_mesh, decks  # noqa: E402
 from mldpm_case import Case  # noqa: E402
 
-CASE = """
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.1, 0.1, 0.5]
-[mesh.aggregates]
-d_min = {d_min}
-d_max = {d_max}
-volume_fraction = 0.56
-"""
+
+def case_text(d_min: float, d_max: float) -> str:
+    """The 0.1 x 0.1 x 0.5 m prism of aggregates d_min..d_max [m]."""
+    return prism_mesh_toml((0.1, 0.1, 0.5), seed=1, d_min=d_min, d_max=d_max, volume_fraction=0.56)
+
+
 SIZES = [(0.02, 0.04), (0.01, 0.02), (0.005, 0.01)]
 
 
 def run(d_min: float, d_max: float) -> dict:
-    case = Case.from_text(CASE.format(d_min=d_min, d_max=d_max))
+    case = Case.from_text(case_text(d_min, d_max))
     t0 = time.perf_counter()
     mesh = build_mesh(case)
     seconds = time.perf_counter() - t0
@@ -74,7 +72,7 @@ def import_decks() -> list[dict]:
 
 
 def main() -> None:
-    build_mesh(Case.from_text(CASE.format(d_min=0.02, d_max=0.04)))  # warm-up (numba cache)
+    build_mesh(Case.from_text(case_text(0.02, 0.04)))  # warm-up (numba cache)
     rows = []
     for d_min, d_max in SIZES:
         r = run(d_min, d_max)

@@ -29,6 +29,7 @@ Geometry conventions (Cusatis et al. 2011, Part I; the paper's Fig. 1-2):
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -48,8 +49,24 @@ def _fix(obj) -> None:
             object.__setattr__(obj, f.name, np.ascontiguousarray(v, dtype=dt))
 
 
+class _Table:
+    """Base of the mesh's tables of arrays: on creation every array field is made
+    C-contiguous with the project dtypes (:func:`_fix`); ``n`` is the length of the first
+    field (the table's rows)."""
+
+    #: set on each subclass by ``@dataclass`` (declared for the type checker)
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+
+    def __post_init__(self) -> None:
+        _fix(self)
+
+    @property
+    def n(self) -> int:
+        return getattr(self, fields(self)[0].name).shape[0]
+
+
 @dataclass(frozen=True)
-class Particles:
+class Particles(_Table):
     #: (n_particles, 3) node positions [m]
     coords: np.ndarray
     #: (n_particles,) aggregate diameters [m]; 0 for boundary nodes
@@ -63,16 +80,10 @@ class Particles:
     #: the inertia tensor J = rho (tr(S) 1 - S)
     cell_second_moment: np.ndarray
 
-    def __post_init__(self) -> None:
-        _fix(self)
-
-    @property
-    def n(self) -> int:
-        return self.coords.shape[0]
 
 
 @dataclass(frozen=True)
-class Tets:
+class Tets(_Table):
     #: (n_tets, 4) particle ids, positively oriented (positive volume)
     nodes: np.ndarray
     #: (n_tets,) volume [m^3]
@@ -80,16 +91,10 @@ class Tets:
     #: (n_tets, 3) tet point (the flow node of the tet) [m]
     tet_point: np.ndarray
 
-    def __post_init__(self) -> None:
-        _fix(self)
-
-    @property
-    def n(self) -> int:
-        return self.nodes.shape[0]
 
 
 @dataclass(frozen=True)
-class Facets:
+class Facets(_Table):
     """Twelve facets per tet; facet ``12 t + j`` belongs to tet ``t``."""
 
     #: (n_facets, 2) particle ids I, J of the facet's edge
@@ -115,16 +120,10 @@ class Facets:
     #: (n_facets,) edge length |x_J - x_I| [m] (ell in Eq. 1)
     edge_length: np.ndarray
 
-    def __post_init__(self) -> None:
-        _fix(self)
-
-    @property
-    def n(self) -> int:
-        return self.particles.shape[0]
 
 
 @dataclass(frozen=True)
-class BoundaryFaces:
+class BoundaryFaces(_Table):
     """Tet faces on the domain boundary (the surface triangles)."""
 
     #: (n_bfaces, 3) particle ids of the triangle
@@ -138,12 +137,6 @@ class BoundaryFaces:
     #: (n_bfaces, 3) triangle centroid [m]
     centroid: np.ndarray
 
-    def __post_init__(self) -> None:
-        _fix(self)
-
-    @property
-    def n(self) -> int:
-        return self.nodes.shape[0]
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from reference.cases import prism_mesh_toml
 
 from coupler_cli import cli
 
@@ -100,14 +101,8 @@ MECH_CASE = """
 [case]
 name = "full"
 mode = "mech"
-[mesh]
-geometry = "prism"
-seed = 3
-size = [0.04, 0.04, 0.08]
-[mesh.aggregates]
-d_min = 0.01
-d_max = 0.02
-volume_fraction = 0.4
+""" + prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02,
+                      volume_fraction=0.4) + """
 [mech.material]
 rho_s = 2400.0
 E0 = 3.0e10

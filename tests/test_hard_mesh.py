@@ -16,6 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 
 from mesh_gen import build_mesh, read_mesh, write_mesh
 from mesh_gen.cache import mesh_for_case
@@ -23,16 +24,7 @@ from mesh_gen.io import GROUPS, MeshChecksumError
 from mldpm_case import Case
 
 REPO = Path(__file__).resolve().parent.parent
-COARSE = """
-[mesh]
-geometry = "prism"
-seed = 3
-size = [0.3, 0.1, 0.1]
-[mesh.aggregates]
-d_min = 0.02
-d_max = 0.04
-volume_fraction = 0.5
-"""
+COARSE = prism_mesh_toml((0.3, 0.1, 0.1), seed=3, d_min=0.02, d_max=0.04)
 
 
 @pytest.fixture(scope="module")

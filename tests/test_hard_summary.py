@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from reference.cases import prism_mesh_toml
 
 from coupler_cli import cli
 from ipc.errors import EXIT_CASE, EXIT_FAILED, EXIT_INTERRUPT, EXIT_NAMES
@@ -25,16 +26,8 @@ name = "hard"
 [coupling]
 t_sim = 2.0
 n_sync = 4
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.05, 0.05, 0.1]
-[mesh.aggregates]
-d_min = 0.007
-d_max = 0.014
-volume_fraction = 0.5
 [fake]
-"""
+""" + prism_mesh_toml((0.05, 0.05, 0.1), seed=1, d_min=0.007, d_max=0.014)
 
 
 @pytest.fixture(autouse=True)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 
 from mech_solver import validate_case
 from mech_solver.cli import run
@@ -34,16 +35,8 @@ from mesh_gen.build import build_mesh
 from mesh_gen.io import write_mesh
 from mldpm_case import Case, CaseError
 
-MESH = """
-[mesh]
-geometry = "prism"
-seed = 5
-size = [0.05, 0.05, 0.05]
-[mesh.aggregates]
-d_min = 0.008
-d_max = 0.014
-volume_fraction = 0.45
-"""
+MESH = prism_mesh_toml((0.05, 0.05, 0.05), seed=5, d_min=0.008, d_max=0.014,
+                       volume_fraction=0.45)
 
 GOOD = """
 [mech.material]

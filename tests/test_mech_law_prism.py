@@ -45,6 +45,7 @@ import math
 
 import numpy as np
 import pytest
+from reference.cases import fixed, mech_bcs_toml, mech_material_toml, prism_mesh_toml, pulled
 
 from mech_solver.law import H_EN_MAX, H_ET2_MAX, H_TN, dissipated_density
 from mech_solver.solver import MechSolver
@@ -58,50 +59,16 @@ RATE = 0.025  # [m/s] top-face velocity: about 1/100 of the wave transit per 1e-
 
 
 def case_text(L: float, Lz: float, u_max: float, rise: float) -> str:
-    return f"""
-[mesh]
-geometry = "prism"
-seed = 1
-size = [{L}, {L}, {Lz}]
-[mesh.aggregates]
-d_min = 0.006
-d_max = 0.012
-volume_fraction = 0.5
-
-[mech.material]
-rho_s = 2400.0
-E0 = {E0}
-alpha = {ALPHA}
-sigma_t = {SIGMA_T}
-l_t = 0.05
-r_st = 2.7
-
+    return (prism_mesh_toml((L, L, Lz), seed=1, d_min=0.006, d_max=0.012)
+            + mech_material_toml(E0=E0, alpha=ALPHA, sigma_t=SIGMA_T, l_t=0.05, r_st=2.7) + """
 [mech.time]
 mass_damping = 2.0e4
 
 [mech.output]
 facets = false
 xdmf = false
-
-[[mech.bc]]
-name = "bottom"
-set = "bottom"
-components = ["all"]
-
-[[mech.bc]]
-name = "top_guide"
-set = "top"
-components = ["ux", "uy", "r"]
-
-[[mech.bc]]
-name = "top"
-set = "top"
-components = ["uz"]
-kind = "displacement"
-value = {u_max}
-history = "ramp"
-rise_time = {rise}
-"""
+""" + mech_bcs_toml(fixed("bottom"), fixed("top", ("ux", "uy", "r"), "top_guide"),
+                    pulled("top", "uz", u_max, rise_time=rise)))
 
 
 def pull(L: float, Lz: float, n_out: int = 40) -> dict:

@@ -45,67 +45,34 @@ import time
 from pathlib import Path
 
 import numpy as np
+from reference.cases import (
+    ROLLERS,
+    fixed,
+    mech_bcs_toml,
+    mech_material_toml,
+    prism_mesh_toml,
+    pulled,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
-FRACTURE = """
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.04, 0.04, 0.06]
-[mesh.aggregates]
-d_min = 0.006
-d_max = 0.012
-volume_fraction = 0.5
-[mech.material]
-rho_s = 2400.0
-E0 = 3.0e10
-alpha = 0.25
-sigma_t = 3.0e6
-l_t = 0.05
-r_st = 2.7
+#: the tension prism's concrete (test_mech_law_prism's) and its damping, no XDMF
+CONCRETE = mech_material_toml(E0=3.0e10, alpha=0.25, sigma_t=3.0e6, l_t=0.05, r_st=2.7) + """
 [mech.time]
 mass_damping = 2.0e4
 [mech.output]
 xdmf = false
-[[mech.bc]]
-name = "bottom"
-set = "bottom"
-components = ["all"]
-[[mech.bc]]
-name = "top_guide"
-set = "top"
-components = ["ux", "uy", "r"]
-[[mech.bc]]
-name = "top"
-set = "top"
-components = ["uz"]
-kind = "displacement"
-value = 2.4e-5
-history = "ramp"
-rise_time = 6.0e-4
-[coupling]
-t_sim = 6.0e-4
-n_sync = 6
 """
 
-TERZAGHI = """
-[mesh]
-geometry = "prism"
-seed = 2
-size = [0.04, 0.04, 0.12]
-[mesh.aggregates]
-d_min = 0.006
-d_max = 0.012
-volume_fraction = 0.5
+FRACTURE = (prism_mesh_toml((0.04, 0.04, 0.06), seed=1, d_min=0.006, d_max=0.012) + CONCRETE
+            + mech_bcs_toml(fixed("bottom"), fixed("top", ("ux", "uy", "r"), "top_guide"),
+                            pulled("top", "uz", 2.4e-5, rise_time=6.0e-4))
+            + "[coupling]\nt_sim = 6.0e-4\nn_sync = 6\n")
+
+TERZAGHI = prism_mesh_toml((0.04, 0.04, 0.12), seed=2, d_min=0.006, d_max=0.012) + """
 [biot]
 b = 0.5                         # Biot coefficient [-], shared by [mech] and [flow]
-
-[mech.material]
-rho_s = 2400.0
-E0 = 2.15e10
-alpha = 0.3
-elastic_only = true
+""" + mech_material_toml(E0=2.15e10, alpha=0.3, elastic_only=True) + """
 [mech.time]
 mass_damping = 5.0e4
 [mech.output]
@@ -115,26 +82,7 @@ value = 1.0e6
 history = "table"
 times = [0.0, 1.0e-4, 2.0e-4, 3.0e-4, 4.0e-4]
 values = [0.0, 1.0, 0.6, 0.3, 0.1]
-[[mech.bc]]
-name = "base"
-set = "bottom"
-components = ["all"]
-[[mech.bc]]
-name = "roller_x"
-set = "left"
-components = ["ux", "r"]
-[[mech.bc]]
-name = "roller_x2"
-set = "right"
-components = ["ux", "r"]
-[[mech.bc]]
-name = "roller_y"
-set = "front"
-components = ["uy", "r"]
-[[mech.bc]]
-name = "roller_y2"
-set = "back"
-components = ["uy", "r"]
+""" + mech_bcs_toml(fixed("bottom", name="base"), *ROLLERS) + """
 [[mech.load]]
 kind = "pressure"
 set = "top"

@@ -35,21 +35,13 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 
 from mech_solver.solver import MechSolver
 from mesh_gen.build import build_mesh
 from mldpm_case import Case
 
-MESH = """
-[mesh]
-geometry = "prism"
-seed = 3
-size = [0.06, 0.06, 0.12]
-[mesh.aggregates]
-d_min = 0.006
-d_max = 0.012
-volume_fraction = 0.5
-"""
+MESH = prism_mesh_toml((0.06, 0.06, 0.12), seed=3, d_min=0.006, d_max=0.012)
 
 MATERIAL = """
 [biot]

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 from scipy.spatial import cKDTree
 from scipy.stats import kstest
 
@@ -190,16 +191,8 @@ def test_seed_fingerprint(prism):
 
 
 def test_terzaghi_prism_speed():
-    c = Case.from_text("""
-[mesh]
-geometry = "prism"
-seed = 1
-size = [0.1, 0.1, 0.5]
-[mesh.aggregates]
-d_min = 0.01
-d_max = 0.02
-volume_fraction = 0.56
-""")
+    c = Case.from_text(prism_mesh_toml((0.1, 0.1, 0.5), seed=1, d_min=0.01, d_max=0.02,
+                                       volume_fraction=0.56))
     t0 = time.perf_counter()
     mesh = build_mesh(c)
     seconds = time.perf_counter() - t0

@@ -19,6 +19,7 @@ import h5py
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from reference.cases import prism_mesh_toml
 
 from mesh_gen import build_mesh, mass_properties, mesh_from_nodes, read_mesh, write_mesh
 from mesh_gen.cache import mesh_for_case
@@ -27,21 +28,15 @@ from mesh_gen.io import CHECKSUM_ATTR, MeshFileError, dataset_checksum
 from mesh_gen.xdmf import write_xdmf
 from mldpm_case import Case
 
-COARSE = """
-[mesh]
-geometry = "prism"
-seed = {seed}
-size = [0.3, 0.1, 0.1]
-[mesh.aggregates]
-d_min = 0.02
-d_max = 0.04
-volume_fraction = 0.5
-"""
+
+def coarse(seed: int) -> str:
+    """The 0.3 x 0.1 x 0.1 m prism of 20-40 mm aggregates, drawn with ``seed``."""
+    return prism_mesh_toml((0.3, 0.1, 0.1), seed=seed, d_min=0.02, d_max=0.04)
 
 
 @pytest.fixture(scope="module")
 def mesh():
-    return build_mesh(Case.from_text(COARSE.format(seed=3)))
+    return build_mesh(Case.from_text(coarse(3)))
 
 
 @pytest.fixture()
@@ -109,14 +104,14 @@ def test_reader_refuses_non_hdf5(tmp_path):
 
 def test_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("MLDPM_CACHE", str(tmp_path / "cache"))
-    c1 = Case.from_text(COARSE.format(seed=3))
+    c1 = Case.from_text(coarse(3))
     m1, p1 = mesh_for_case(c1)
     assert p1.parent == tmp_path / "cache" and p1.is_file()
     stamp = p1.stat().st_mtime_ns
     # a case differing outside [mesh] reuses the file
-    m2, p2 = mesh_for_case(Case.from_text(COARSE.format(seed=3) + "\n[flow]\nx = 1\n"))
+    m2, p2 = mesh_for_case(Case.from_text(coarse(3) + "\n[flow]\nx = 1\n"))
     assert p2 == p1 and p2.stat().st_mtime_ns == stamp and m2.fingerprint == m1.fingerprint
-    m3, p3 = mesh_for_case(Case.from_text(COARSE.format(seed=4)))
+    m3, p3 = mesh_for_case(Case.from_text(coarse(4)))
     assert p3 != p1 and m3.fingerprint != m1.fingerprint
     p1.write_bytes(b"broken")  # an unreadable entry is rebuilt
     m4, p4 = mesh_for_case(c1)
@@ -127,7 +122,7 @@ def test_cache(tmp_path, monkeypatch):
 
 def test_cli_end_to_end(tmp_path):
     case = tmp_path / "case.toml"
-    case.write_text(COARSE.format(seed=3))
+    case.write_text(coarse(3))
     out = tmp_path / "out" / "mesh.h5"
     res = CliRunner().invoke(main, [str(case), "-o", str(out), "--xdmf"])
     assert res.exit_code == 0, res.output

@@ -22,21 +22,14 @@ closure vectors at 1e-12 of the mean facet area times its length scale.
 
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 
 from mesh_gen import build_mesh, mesh_from_nodes
 from mesh_gen.tessellation import EDGES, FACES, FACET_EDGE, FACET_FACE, signed_tet_volume
 from mldpm_case import Case
 
-COARSE = """
-[mesh]
-geometry = "prism"
-seed = 11
-size = [0.3, 0.12, 0.1]
-[mesh.aggregates]
-d_min = 0.02
-d_max = 0.04
-volume_fraction = 0.6
-"""
+COARSE = prism_mesh_toml((0.3, 0.12, 0.1), seed=11, d_min=0.02, d_max=0.04,
+                         volume_fraction=0.6)
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@
 
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 from reference.paper_decks import paper_deck
 
 import mesh_gen
@@ -27,16 +28,7 @@ from mesh_gen import ldpm_preprocessor as lp
 from mesh_gen.decks import DeckError
 from mldpm_case import Case
 
-COARSE = """
-[mesh]
-geometry = "prism"
-seed = 5
-size = [0.2, 0.1, 0.1]
-[mesh.aggregates]
-d_min = 0.02
-d_max = 0.04
-volume_fraction = 0.5
-"""
+COARSE = prism_mesh_toml((0.2, 0.1, 0.1), seed=5, d_min=0.02, d_max=0.04)
 
 
 @pytest.fixture(scope="module")

@@ -27,6 +27,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from reference.cases import prism_mesh_toml
 
 REPO = Path(__file__).resolve().parent.parent
 T_SIM = 1.0e-3
@@ -36,16 +37,8 @@ M_B = 1.0e10         # [Pa] Biot modulus
 E0 = 3.0e10          # [Pa]
 B = 0.5              # Biot coefficient of the coupled cases
 
-MESH = """
-[mesh]
-geometry = "prism"
-seed = 3
-size = [0.04, 0.04, 0.08]
-[mesh.aggregates]
-d_min = 0.01
-d_max = 0.02
-volume_fraction = 0.4
-"""
+MESH = prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02,
+                       volume_fraction=0.4)
 
 
 def mech_section(b, bcs, load=""):

@@ -57,10 +57,14 @@ _say = say
 @click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None,
               help="Continue the run in this folder from its last checkpoint "
                    "([coupling] checkpoint_every).")
+@click.option("--mech-ranks", type=int, default=None, metavar="N",
+              help="Run the mechanics on N MPI ranks (mpiexec -n N; overrides [parallel] "
+                   "mech_ranks; default 1, the serial solver). Needs the mpi extra.")
 @click.option("--check", "check_only", is_flag=True,
               help="Validate everything and print the plan and its estimated size and cost; "
                    "run nothing (exit code as a run that would fail: 3 for a bad case).")
-def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, check_only):
+def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, mech_ranks,
+         check_only):
     """Run a coupled (or one-way) M-LDPM case: validate, mesh, launch both solvers."""
     for p in pythonpath:
         if p not in sys.path:
@@ -80,7 +84,7 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
                 if variant is not None:
                     vcase = variant
                     _say(f"variant {values}:")
-                for line in check_plan(validate(vcase, modules)):
+                for line in check_plan(validate(vcase, modules, mech_ranks)):
                     _say(("  " if values else "") + line)
         except CaseError as exc:
             _say(f"error: {exc}")
@@ -103,10 +107,10 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
     modules = {"mech": mech_module, "flow": flow_module}
     try:
         if sweep:
-            code = run_sweep(case, Path(out), modules, pythonpath)
+            code = run_sweep(case, Path(out), modules, pythonpath, mech_ranks=mech_ranks)
         else:
             code = run_case(case, Path(out), modules, pythonpath,
-                            resume=resume_dir is not None)
+                            resume=resume_dir is not None, mech_ranks=mech_ranks)
     except OSError as exc:  # a full disk outside what run_case reports itself
         _say(f"error: {exc.filename or out}: {exc.strerror or exc}")
         code = EXIT_FAILED

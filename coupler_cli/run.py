@@ -84,6 +84,10 @@ class Plan:
     modules: dict
     name: str
     notes: list = field(default_factory=list)
+    #: MPI ranks of the mechanics (``--mech-ranks``, else ``[parallel] mech_ranks``; 1: serial)
+    mech_ranks: int = 1
+    #: their particle partitioner (``[parallel] partition``)
+    partition: str = "metis"
 
 
 def read_case_section(case: Case | CaseConfig) -> tuple[str, str]:
@@ -101,15 +105,17 @@ def _launch_module(name: str) -> None:
         importlib.import_module(name)
 
 
-def validate(case: Case | CaseConfig, modules: dict) -> Plan:
+def validate(case: Case | CaseConfig, modules: dict, mech_ranks: int | None = None) -> Plan:
     """Validate every section of the case; raise CaseError before any work.
 
     Each section is read by the reader its package registered (imported above:
-    ``mesh_gen.params``, ``mech_solver.settings``, ``flow_solver.case``,
-    ``ipc.schedule``, ``coupler_cli.post``); a role launched with another module
-    (``--mech-module``) leaves its section to that module."""
+    ``mesh_gen.params``, ``mech_solver.settings``, ``mech_solver.parallel.settings``,
+    ``flow_solver.case``, ``ipc.schedule``, ``coupler_cli.post``); a role launched
+    with another module (``--mech-module``) leaves its section to that module.
+    ``mech_ranks`` (``--mech-ranks``) overrides ``[parallel] mech_ranks``."""
     # the section readers register themselves on import (plain imports, no probing)
     import flow_solver.case  # noqa: F401
+    import mech_solver.parallel.settings as par
     import mech_solver.settings  # noqa: F401
     import mesh_gen.params  # noqa: F401
 
@@ -121,7 +127,7 @@ def validate(case: Case | CaseConfig, modules: dict) -> Plan:
         _launch_module(modules[role])
     ours = [r for r in ROLES if modules[r] == DEFAULT_MODULES[r] and
             (r in roles or doc.has(r))]
-    sections = ("coupling", "sweep", "mesh", *ours, "post",
+    sections = ("coupling", "sweep", "mesh", *ours, "post", "parallel",
                 *(n for n in registered() if n not in ORDER))
     if not doc.has("mesh") and any(modules[r] == DEFAULT_MODULES[r] for r in roles):
         raise CaseError(f"{doc.path}: missing section [mesh]; the solvers need a mesh: add "
@@ -134,7 +140,28 @@ def validate(case: Case | CaseConfig, modules: dict) -> Plan:
     if cfg.coupling is None:
         raise CaseError(f"{doc.path}: missing section [coupling]; add it (see "
                         "docs/case-format.md)")
-    return Plan(cfg, mode, cfg.coupling, modules, cfg.name, [])
+    ranks, partition = _mech_ranks(cfg, doc.path, mode, modules, mech_ranks, par)
+    return Plan(cfg, mode, cfg.coupling, modules, cfg.name, [], ranks, partition)
+
+
+def _mech_ranks(cfg: CaseConfig, path: str, mode: str, modules: dict, option: int | None,
+                par) -> tuple[int, str]:
+    """(ranks, partitioner) of the mechanics: ``--mech-ranks``, else ``[parallel]``, else 1;
+    more than one must be runnable (a mechanics role, the real solver, mpi4py here)."""
+    sec = cfg.parallel or par.ParallelSettings()
+    where = "--mech-ranks" if option is not None else f"{path}: [parallel] mech_ranks"
+    ranks = sec.mech_ranks if option is None else int(option)
+    if not 1 <= ranks <= par.MAX_RANKS:
+        raise CaseError(f"{where} = {ranks}: must be in 1..{par.MAX_RANKS}")
+    if ranks > 1:
+        if mode == "flow":
+            raise CaseError(f'{where} = {ranks}: [case] mode = "flow" runs no mechanics; '
+                            "remove it or run a two-way or mech case")
+        if modules["mech"] != DEFAULT_MODULES["mech"]:
+            raise CaseError(f"{where} = {ranks}: the mechanics module {modules['mech']!r} "
+                            "runs on one process only; drop --mech-module or use one rank")
+        par.check_available(ranks, sec.partition, where)
+    return ranks, sec.partition
 
 
 #: measured on the shipped prisms: tets per node (4.8), facets per tet (12), the explicit
@@ -200,6 +227,28 @@ def _mesh(case: CaseConfig, out: Path) -> tuple[Path | None, str, dict]:
 
 
 # ---------------------------------------------------------------------- one run
+def _child_command(plan: Plan, role: str, case_file: Path, out: Path, mesh_path: Path | None,
+                   fifo_dir: Path | None, resume_from: int | None) -> list[str]:
+    """argv of one solver: ``python -m MODULE CASE --out ... [--mesh] [--coupled]
+    [--resume-from]``; the mechanics on N > 1 ranks under ``mpiexec -n N``."""
+    if role == "mech" and plan.mech_ranks > 1:
+        from mech_solver.parallel.cli import mpiexec_command
+
+        return mpiexec_command(plan.mech_ranks, str(case_file),
+                               mesh=str(mesh_path) if mesh_path else None, out=str(out),
+                               method=plan.partition,
+                               coupled=str(fifo_dir) if fifo_dir else None,
+                               resume_from=resume_from)
+    cmd = [sys.executable, "-m", plan.modules[role], str(case_file), "--out", str(out)]
+    if mesh_path:
+        cmd += ["--mesh", str(mesh_path)]
+    if fifo_dir:
+        cmd += ["--coupled", str(fifo_dir)]
+    if resume_from is not None:
+        cmd += ["--resume-from", str(resume_from)]
+    return cmd
+
+
 def resume_point(case: CaseConfig, out: Path) -> int:
     """The sync point ``mldpm-run --resume`` restarts ``out`` from; CaseError if it cannot.
 
@@ -230,14 +279,15 @@ def resume_point(case: CaseConfig, out: Path) -> int:
 
 
 def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, extra_pythonpath=(),
-             display_stream=None, resume: bool = False) -> int:
+             display_stream=None, resume: bool = False, mech_ranks: int | None = None) -> int:
     """Run one (already loaded) case into ``out``; return the exit code.
 
-    With ``resume`` continue the run in ``out`` from its last common checkpoint."""
+    With ``resume`` continue the run in ``out`` from its last common checkpoint; with
+    ``mech_ranks`` (``--mech-ranks``) run the mechanics on that many MPI ranks."""
     modules = {**DEFAULT_MODULES, **(modules or {})}
     t0 = time.monotonic()
     try:
-        plan = validate(case, modules)
+        plan = validate(case, modules, mech_ranks)
         case = plan.case
     except CaseError as exc:
         _say(f"error: {exc}")
@@ -257,6 +307,7 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         "case": plan.name, "case_path": case.path, "mode": plan.mode,
         "scheme": plan.schedule.scheme, "n_sync": plan.schedule.n_steps,
         "t_sim": plan.schedule.t_sim, "k_time": plan.schedule.k_time,
+        "mech_ranks": plan.mech_ranks,
         "package_version": package_version(), "git_commit": git_commit(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
@@ -273,7 +324,9 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
                  f"(t = {plan.schedule.time(resume_from):g} s)")
         (out / "case.toml").write_text(case.text)
         clean_stale_fifo_dirs()
-        _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}")
+        _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}"
+             + (f"; mechanics on {plan.mech_ranks} MPI ranks ({plan.partition})"
+                if plan.mech_ranks > 1 else ""))
         mesh_path, mesh_hash, counts = _mesh(case, out)
         summary.update(mesh_path=str(mesh_path) if mesh_path else None, mesh_hash=mesh_hash,
                        counts=counts)
@@ -293,13 +346,8 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         case_file = Path(case.path).resolve() if case.path != "<string>" else out / "case.toml"
         with Interrupt() as intr:
             for role in roles:
-                cmd = [sys.executable, "-m", modules[role], str(case_file), "--out", str(out)]
-                if mesh_path:
-                    cmd += ["--mesh", str(mesh_path)]
-                if fifo_dir:
-                    cmd += ["--coupled", str(fifo_dir)]
-                if resume_from is not None:
-                    cmd += ["--resume-from", str(resume_from)]
+                cmd = _child_command(plan, role, case_file, out, mesh_path, fifo_dir,
+                                     resume_from)
                 children.append(Child(role, cmd, env, out / f"{role}.log"))
             code = watch(children, plan, intr, display_stream)
     except CaseError as exc:  # found while meshing

@@ -37,7 +37,8 @@ def _variant_name(values: dict) -> str:
     return "".join(c if c.isalnum() or c in "._=,-+" else "_" for c in s)
 
 
-def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=()) -> int:
+def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=(),
+              mech_ranks: int | None = None) -> int:
     try:
         read_common(case)
         variants = sweep_variants(case)
@@ -55,7 +56,7 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
         path.write_text(text)
         try:
             vcase = validate(Case.from_text(text, str(path)),
-                             {**DEFAULT_MODULES, **(modules or {})}).case
+                             {**DEFAULT_MODULES, **(modules or {})}, mech_ranks).case
         except CaseError as exc:
             _say(f"error: variant {values}: {exc}")
             return EXIT_CASE
@@ -66,7 +67,7 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
     results, worst = [], EXIT_OK
     for i, (values, sub, vcase) in enumerate(cases):
         _say(f"--- variant {i + 1}/{len(cases)}: {values}")
-        code = run_case(vcase, sub, modules, extra_pythonpath)
+        code = run_case(vcase, sub, modules, extra_pythonpath, mech_ranks=mech_ranks)
         results.append({"values": values, "dir": sub.name, "exit_code": code})
         (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
         if code == EXIT_INTERRUPT:

@@ -524,9 +524,11 @@ class _Restart:
         t0 = time.monotonic()
         writer = getattr(self.solver, "writer", None)
         frames = len(writer.times) if writer is not None else 0
+        # a solver whose in-memory window checkpoint (save_state) is not its whole state
+        # on disk gives that as restart_state (the distributed mechanics: gathered)
+        state = getattr(self.solver, "restart_state", self.solver.save_state)()
         _, size = checkpoint.write(self.folder, self.role, scheme.k, self.schedule.time(scheme.k),
-                                   self.solver.save_state(), scheme.state(), frames,
-                                   self.case_text)
+                                   state, scheme.state(), frames, self.case_text)
         self.seconds += time.monotonic() - t0
         self.count += 1
         self.bytes = size

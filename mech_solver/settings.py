@@ -301,3 +301,6 @@ def check_time_step(case: CaseConfig, settings: MechSettings, dt_stable: float) 
             f"remove dt to use {ts.safety_factor:g} x the limit, raise mass_scale, or set "
             f"force_dt = true")
     return ts.dt
+
+# [parallel] (the MPI ranks of the mechanics) is readable wherever [mech] is
+from .parallel import settings as _parallel_settings  # noqa: E402,F401

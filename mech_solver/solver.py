@@ -304,12 +304,18 @@ class MechSolver:
         st = self.state
         out = {f"state_{k}": getattr(st, k).copy() for k in self._STATE_ARRAYS}
         out.update({f"facets_{k}": getattr(self.facets, k).copy() for k in self._FACET_ARRAYS})
+        out.update(self._save_clock_and_pressure())
+        return out
+
+    def _save_clock_and_pressure(self) -> dict:
+        """Time, step, energies and the held pressures (the same on every MPI rank)."""
+        st = self.state
         e = st.energies
-        out["scalars"] = np.array([st.t, st.step, e.external, e.internal, e.damping, e.kinetic,
-                                   e.elastic])
-        out["pressure_unit"] = self._pressure_unit.copy()
-        out["pressure_history"] = np.stack([self._pressure_history.times,
-                                            self._pressure_history.values])
+        out = {"scalars": np.array([st.t, st.step, e.external, e.internal, e.damping, e.kinetic,
+                                    e.elastic]),
+               "pressure_unit": self._pressure_unit.copy(),
+               "pressure_history": np.stack([self._pressure_history.times,
+                                             self._pressure_history.values])}
         if self._pressure_target is not None:
             out["pressure_target"] = self._pressure_target.copy()
         return out
@@ -321,6 +327,11 @@ class MechSolver:
             np.copyto(getattr(st, k), saved[f"state_{k}"])
         for k in self._FACET_ARRAYS:
             np.copyto(getattr(self.facets, k), saved[f"facets_{k}"])
+        self._load_clock_and_pressure(saved)
+
+    def _load_clock_and_pressure(self, saved: dict) -> None:
+        """Restore what :meth:`_save_clock_and_pressure` saved (the Biot row recomputed)."""
+        st = self.state
         sc = np.asarray(saved["scalars"])
         st.t, st.step = float(sc[0]), int(sc[1])
         e = st.energies

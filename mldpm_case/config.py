@@ -32,7 +32,7 @@ from .spelling import check_spellings
 #: run modes of ``[case] mode``
 MODES = ("two-way", "mech", "flow")
 #: sections in reading order (a reader sees the ones before it)
-ORDER = ("coupling", "sweep", "mesh", "mech", "flow", "post")
+ORDER = ("coupling", "sweep", "mesh", "mech", "flow", "post", "parallel")
 #: the tables the case package reads itself
 OWN = ("case", "biot")
 
@@ -87,6 +87,8 @@ class CaseConfig:
     coupling: Any = None
     post: Any = None
     sweep: Any = None
+    #: ``[parallel]``: MPI ranks of the mechanics (``mech_solver.parallel.settings``)
+    parallel: Any = None
     #: other registered sections (e.g. a test solver's own table), read-only
     extra: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
 

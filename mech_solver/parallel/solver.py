@@ -35,6 +35,22 @@ e_V from the displacements, so no extra recording pass is run.
 
 Output: one ``mech.h5`` through :class:`~mech_solver.output.MechWriter` on rank
 0, every frame gathered there (``comm.gather`` of the owned rows).
+
+Checkpoints, two kinds:
+
+* the implicit scheme's window checkpoint (``save_state`` at a window start,
+  ``load_state`` before each further iteration): kept *per rank* in memory,
+  each rank its own kinematics (owned and ghost), the histories of the facets
+  it computes, the clock and held pressures. A window start then costs one
+  local copy and no message, as in the serial solver, and the restored ranks
+  are bit-identical to where they were;
+* the restart checkpoint on disk (``[coupling] checkpoint_every``,
+  ``mldpm-run --resume``): ``restart_state`` *gathers* the whole state on rank
+  0 in the serial solver's layout, which ``ipc.runner`` writes as one file per
+  sync point. So ``ipc.checkpoint`` and its atomic write and newest-common
+  logic stay as they are, and a checkpoint resumes on any number of ranks
+  (serial included); the price is one gather per checkpoint (every few windows),
+  and on resume rank 0 broadcasts the whole state once.
 """
 
 from __future__ import annotations
@@ -97,6 +113,9 @@ class DistributedMechSolver(MechSolver):
         self._localize(L)
         self.halo = Halo(comm, L)
         self._quality = None
+        #: the window checkpoint of :meth:`save_state`: (token, this rank's copies)
+        self._snapshot: tuple[int, dict] | None = None
+        self._snapshot_id = 0
 
     # ----------------------------------------------------------------- set-up
     def _localize(self, L: LocalLayout) -> None:
@@ -415,9 +434,77 @@ class DistributedMechSolver(MechSolver):
             self.writer = None
         return summary
 
+    # ----------------------------------------------------------------- checkpoints
     def save_state(self) -> dict:
-        raise NotImplementedError("checkpoints of the distributed mechanics (coupled implicit "
-                                  "windows, restart) are not implemented: run with one rank")
+        """The window checkpoint of the implicit scheme, kept in memory on every rank.
+
+        Each rank copies its own rows (owned and ghost kinematics, the histories of
+        the facets it computes, the clock and held pressures); nothing is sent, so
+        a window start costs one local copy, as in the serial solver. Returns a
+        token, the same on every rank, that :meth:`load_state` takes back (in a
+        coupled run rank 0 hands it to the scheme and the other ranks get it with
+        the ``load_state`` call: a few bytes, not the state)."""
+        self._snapshot_id += 1
+        st = self.state
+        snap = {f"state_{k}": getattr(st, k).copy() for k in self._STATE_ARRAYS[1:]}
+        snap["u_local"] = self._u_all.copy()          # owned rows (= state.u) and ghosts
+        snap["hist_local"] = self.hist.copy()
+        snap.update(self._save_clock_and_pressure())
+        self._snapshot = (self._snapshot_id, snap)
+        return {"rank_snapshot": np.array(self._snapshot_id)}
+
+    def restart_state(self) -> dict | None:
+        """The whole state gathered on rank 0, for the restart checkpoint on disk; collective.
+
+        The keys and shapes are :meth:`MechSolver.save_state`'s (global particle and
+        facet order), so one file per sync point serves a resume on any number of
+        ranks, serial included, and ``ipc.checkpoint`` stays as it is. None on the
+        other ranks."""
+        g = self.gather_fields()
+        h = self.gather_history()
+        st = self.state
+        dyn = self.comm.gather((self.layout.owned_g,
+                                np.stack([getattr(st, k) for k in self._STATE_ARRAYS[1:]])),
+                               root=0)
+        if self.rank != 0:
+            return None
+        rows = np.empty((len(self._STATE_ARRAYS) - 1, self.mesh.particles.n, 6))
+        for pid, x in dyn:
+            rows[:, pid] = x
+        out = {"state_u": g["u"]}
+        out.update({f"state_{k}": rows[i] for i, k in enumerate(self._STATE_ARRAYS[1:])})
+        out.update(facets_history=h, facets_strain=g["strain"], facets_traction=g["traction"],
+                   facets_opening=g["opening"], facets_volumetric_strain=g["ev"])
+        out.update(self._save_clock_and_pressure())
+        return out
 
     def load_state(self, saved: dict) -> None:
-        raise NotImplementedError("checkpoints of the distributed mechanics are not implemented")
+        """Go back to :meth:`save_state`'s token (this rank's copy in memory), or take
+        this rank's rows of a whole state in the serial layout (:meth:`restart_state`
+        or a serial run's checkpoint, read from disk by ``mldpm-run --resume``)."""
+        st = self.state
+        if "rank_snapshot" in saved:
+            token = int(np.asarray(saved["rank_snapshot"]))
+            if self._snapshot is None or self._snapshot[0] != token:
+                raise ValueError(f"rank {self.rank}: no window checkpoint {token} in memory "
+                                 f"(the last saved is "
+                                 f"{self._snapshot[0] if self._snapshot else None})")
+            snap = self._snapshot[1]
+            np.copyto(self._u_all, snap["u_local"])
+            np.copyto(self.hist, snap["hist_local"])
+            for k in self._STATE_ARRAYS[1:]:
+                np.copyto(getattr(st, k), snap[f"state_{k}"])
+            self._load_clock_and_pressure(snap)
+            return
+        L = self.layout
+        u = np.asarray(saved["state_u"])
+        h = np.asarray(saved["facets_history"])
+        if u.shape != (self.mesh.particles.n, 6) or h.shape[0] != self.mesh.facets.n:
+            raise ValueError(f"the checkpoint holds {u.shape[0]} particles and {h.shape[0]} "
+                             f"facets, the mesh {self.mesh.particles.n} and "
+                             f"{self.mesh.facets.n}: it is another mesh's")
+        np.copyto(self._u_all, u[np.concatenate([L.owned_g, L.ghost_g])])
+        np.copyto(self.hist, h[L.facets_g])
+        for k in self._STATE_ARRAYS[1:]:
+            np.copyto(getattr(st, k), np.asarray(saved[f"state_{k}"])[L.owned_g])
+        self._load_clock_and_pressure(saved)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 
 def _env_flag(name: str, default: bool) -> bool:
@@ -53,17 +54,17 @@ FLOW_FASTMATH: bool = _env_flag("MLDPM_FLOW_FASTMATH", False)
 CACHE: bool = True
 
 #: mechanics kernels with a prange loop
-MECH_NJIT_PARALLEL = dict(parallel=MECH_PARALLEL, fastmath=MECH_FASTMATH, cache=CACHE)
+MECH_NJIT_PARALLEL: dict[str, Any] = dict(parallel=MECH_PARALLEL, fastmath=MECH_FASTMATH, cache=CACHE)
 #: mechanics kernels without one (particle passes, constraints, inlined helpers)
-MECH_NJIT_SERIAL = dict(parallel=False, fastmath=MECH_FASTMATH, cache=CACHE)
+MECH_NJIT_SERIAL: dict[str, Any] = dict(parallel=False, fastmath=MECH_FASTMATH, cache=CACHE)
 #: the facet law's kernels (IEEE arithmetic, no Python error checks)
-LAW_NJIT = dict(cache=CACHE, error_model="numpy", nogil=True)
+LAW_NJIT: dict[str, Any] = dict(cache=CACHE, error_model="numpy", nogil=True)
 #: every function of the facet law: the same, inlined into the facet loops (numba IR)
-LAW_NJIT_INLINE = dict(LAW_NJIT, inline="always")
+LAW_NJIT_INLINE: dict[str, Any] = dict(LAW_NJIT, inline="always")
 #: the law over flat arrays with prange (``mech_solver.law.update_facets``)
-LAW_NJIT_PARALLEL = dict(LAW_NJIT, parallel=MECH_PARALLEL)
+LAW_NJIT_PARALLEL: dict[str, Any] = dict(LAW_NJIT, parallel=MECH_PARALLEL)
 #: flow kernels (serial)
-FLOW_NJIT = dict(fastmath=FLOW_FASTMATH, cache=CACHE)
+FLOW_NJIT: dict[str, Any] = dict(fastmath=FLOW_FASTMATH, cache=CACHE)
 
 
 def refresh_stale_caches(package_dir: str | Path) -> bool:

@@ -56,6 +56,7 @@ def fitted(meshes):
     return fit_elastic(meshes[3], E_T, NU_T, progress=notes.append), notes
 
 
+@pytest.mark.slow
 def test_fit_meets_the_targets_on_its_seed(meshes, fitted):
     r, notes = fitted
     assert len(notes) == len(r.evaluations) and len(notes) <= 10
@@ -95,6 +96,7 @@ def test_edit_material_keeps_the_rest():
         edit_material(MESH, {"E0": 1.0}, "x")
 
 
+@pytest.mark.slow
 def test_cli_fit_writes_case_and_json(tmp_path, monkeypatch):
     monkeypatch.setenv("MLDPM_CACHE", str(tmp_path / "cache"))
     case = tmp_path / "c.toml"

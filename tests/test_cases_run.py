@@ -62,6 +62,7 @@ CYL_D = (0.030, 0.060)   # aggregates [m] (shipped: 20-40 mm)
 CYL_P_TOL = 0.04         # max |p - Eq. 37| / p_i over the bins
 
 
+@pytest.mark.slow
 def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
     """nu = 0.1, b = 0.5, seed 1 (a variant of the shipped sweep) on 30-60 mm
     aggregates, t_sim 1 ms instead of 2 ms, 10 coupling steps instead of 40, 2
@@ -111,6 +112,7 @@ HF_P_END = 12.0e6        # bore pressure at the shortened t_sim [Pa] (shipped: 2
 HF_BAND = (6.5e6, 10.5e6)  # failure bore pressure, b = 0.5 [Pa]
 
 
+@pytest.mark.slow
 def test_hydrofrac_b05_fails_within_band(tmp_path):
     """b = 0.5, seed 1, two-way (a variant of the shipped sweep) on 30-60 mm
     aggregates, with the shipped ramp rate (2.5 MPa per ms of mech time, the

@@ -43,6 +43,7 @@ def disk():
     return decks.cross_check(deck, decks.import_deck(p))
 
 
+@pytest.mark.slow
 def test_facet_counts(terzaghi, disk):
     for cc, n_tets in ((terzaghi, 5710), (disk, 24094)):
         assert cc["facets"]["ours"] == cc["facets"]["deck"] == 12 * n_tets

@@ -89,6 +89,7 @@ def test_terzaghi_every_deck_set_is_a_boundary_set(terzaghi):
     assert [d for s, d, _ in deck.fixed_dofs if s == "top"] == [1, 2, 4, 5, 6]
 
 
+@pytest.mark.slow
 def test_disk_inner_outer_recognised_and_volume_bound(disk):
     deck, mesh = disk
     assert {"inner", "outer", "top", "bottom"} <= set(mesh.face_sets)
@@ -145,6 +146,7 @@ def _polygonal_bounds(mesh, ri, ro, d):
     return lower, upper
 
 
+@pytest.mark.slow
 def test_fracture_deck_fragment_tetrahedralized(fracture):
     """The HydraulicFracturing .inp has no tets or sets (a fragment, see
     test_deck_errors): with tets = "delaunay" its 5,367 particles are

@@ -134,6 +134,7 @@ def affine_modulus(mesh, axis: int = 2) -> float:
     return float((w * E0 * (n2 * n2 + ALPHA * n2 * (1.0 - n2))).sum() / (w.sum() / 3.0))
 
 
+@pytest.mark.slow
 def test_static_settlement_is_the_mesostructure_not_the_skin(terzaghi):
     deck, mesh = terzaghi
     H = _H()

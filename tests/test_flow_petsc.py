@@ -74,6 +74,7 @@ def default_pressures():
 
 @needs_petsc
 @pytest.mark.parametrize("options", ["", "-flow_pc_type gamg"], ids=["default", "gamg"])
+@pytest.mark.slow
 def test_serial_same_pressures(default_pressures, tmp_path, options):
     p, stdout = run_driver(tmp_path, [], options)
     assert "'ranks': 1" in stdout
@@ -84,6 +85,7 @@ def test_serial_same_pressures(default_pressures, tmp_path, options):
 
 
 @needs_petsc
+@pytest.mark.slow
 def test_two_ranks_same_pressures(default_pressures, tmp_path):
     launcher = subprocess.run(
         [sys.executable, "-c", "from flow_solver import petsc; print(*petsc.mpiexec())"],

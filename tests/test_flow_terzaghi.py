@@ -41,6 +41,9 @@ from flow_solver.synthetic import structured_lattice
 from mesh_gen.build import build_mesh
 from mldpm_case import Case
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 L = 0.5
 P_STAR = 1.0e6
 C_NOMINAL = TABLE1["kappa_0"] * TABLE1["M_b"] / TABLE1["mu_f"]

@@ -68,6 +68,7 @@ def _mount_tmpfs(where: Path, size: str) -> bool:
 
 
 @pytest.mark.parametrize("free", [8 * 1024, 0])
+@pytest.mark.slow
 def test_mldpm_run_on_a_full_tmpfs(tmp_path, free):
     small = tmp_path / "small"
     if not _mount_tmpfs(small, "256k"):
@@ -121,6 +122,7 @@ n_output = 20
 
 
 @pytest.mark.parametrize("size", ["200k", "1m"])
+@pytest.mark.slow
 def test_mech_solver_on_a_full_disk_exits_cleanly(tmp_path, size):
     """The mechanical solver on a real full tmpfs: HDF5 segfaulted (exit -11) when it
     released the file whose write had failed; now it exits 1 with a clear message

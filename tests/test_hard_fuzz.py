@@ -224,6 +224,7 @@ def _run(name: str, n: int) -> None:
 
 
 @pytest.mark.parametrize("name", PROPERTIES)
+@pytest.mark.slow
 def test_fuzz(name):
     _run(name, EXAMPLES)
 

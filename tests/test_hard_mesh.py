@@ -54,6 +54,7 @@ def _zero_block(name):
     return edit
 
 
+@pytest.mark.slow
 def test_every_dataset_is_covered(mesh, tmp_path):
     """Each dataset, flipped by one value, is refused naming that dataset."""
     path = write_mesh(mesh, tmp_path / "mesh.h5")

@@ -56,6 +56,7 @@ def test_private_dir_and_fifo_modes(fifo_dir):
         assert (st.st_mode & 0o777) == 0o600
 
 
+@pytest.mark.slow
 def test_jacobi_50MB_both_ways_no_deadlock(fifo_dir):
     """Both sides send 50 MB before receiving: 800x the pipe buffer."""
     n = int(50e6 / 8)
@@ -84,6 +85,7 @@ def test_peer_that_never_starts_times_out(fifo_dir):
     assert 0.9 < time.monotonic() - t0 < 5.0
 
 
+@pytest.mark.slow
 def test_peer_timeout_seen_by_the_peer_process(fifo_dir):
     p = peer(fifo_dir, "hello", open_=1.0)
     assert p.wait(20) == EXIT_TIMEOUT
@@ -102,6 +104,7 @@ def test_dead_peer_seen_within_seconds(fifo_dir):
     ch.close()
 
 
+@pytest.mark.slow
 def test_slow_peer_is_not_killed_but_hung_one_is(fifo_dir):
     """io = 1.5 s: a peer silent for 3 s but beating its heart is fine; a stopped
     one (SIGSTOP: no heartbeats) is declared hung after io."""

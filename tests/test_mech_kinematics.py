@@ -61,6 +61,7 @@ def _twin_args(mesh):
     return (mesh.particles.coords, f.particles, f.centroid, f.normal, f.m, f.l, f.edge_length)
 
 
+@pytest.mark.slow
 def test_strains_match_twin(mesh):
     dof = _random_dof(mesh, 1)
     got = kinematics.facet_strains(mesh, dof)
@@ -91,6 +92,7 @@ def _system(mesh, scatter="chunks"):
 
 
 @pytest.mark.parametrize("scatter", ["chunks", "csr"])
+@pytest.mark.slow
 def test_elastic_forces_match_twin(mesh, scatter):
     mat, fs = _system(mesh, scatter)
     dof = _random_dof(mesh, 4)

@@ -92,6 +92,7 @@ def trapz(y, x):
 
 
 # --------------------------------------------------------------------------- elastic
+@pytest.mark.slow
 def test_elastic_below_strength_follows_eq2():
     e = np.linspace(0.0, 0.5, 50)[:, None] * np.array([[1e-4 * 0.3, 2e-5, -1e-5]])
     t, d, _ = run_path(BASE, e)

@@ -52,6 +52,9 @@ from mech_solver.solver import MechSolver
 from mesh_gen import build_mesh
 from mldpm_case import Case
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 SIGMA_T = 3.0e6
 E0 = 3.0e10
 ALPHA = 0.25

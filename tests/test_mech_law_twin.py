@@ -49,6 +49,7 @@ def random_path(rng, n, scale):
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
+@pytest.mark.slow
 def test_kernel_matches_twin_on_random_paths(name):
     P = VARIANTS[name]
     p = P.to_array()
@@ -85,6 +86,7 @@ def test_kernel_matches_twin_on_random_paths(name):
         visited
 
 
+@pytest.mark.slow
 def test_parallel_wrapper_matches_single_facet_calls():
     P = VARIANTS["softening-unloading"]
     p = P.to_array()
@@ -118,6 +120,7 @@ def test_wrapper_rejects_bad_shapes():
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
+@pytest.mark.slow
 def test_bounded_shortcut_gives_the_exact_effective_stress(name):
     """The kernel skips the exact sigma_bt when a lower bound shows it cannot cap the
     trial; the capped stress must equal the one with the exact boundary (exactly:

@@ -195,6 +195,9 @@ if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--driver":
 # ---------------------------------------------------------------------- tests
 import pytest  # noqa: E402
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 pytest.importorskip("mpi4py", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
 pytest.importorskip("pymetis", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
 

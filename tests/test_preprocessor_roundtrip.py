@@ -151,6 +151,7 @@ def test_malformed_files(tmp_path):
         lp.read_preprocessor(tmp_path, "g")
 
 
+@pytest.mark.slow
 def test_paper_deck_travels_through_preprocessor_files(tmp_path):
     p = paper_deck("terzaghi")
     m = decks.import_deck(p)

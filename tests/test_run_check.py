@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -21,6 +23,7 @@ def check(case, cwd):
                           env=dict(os.environ, PYTHONPATH=str(REPO)))
 
 
+@pytest.mark.slow
 def test_check_estimates_and_runs_nothing(tmp_path):
     p = check(REPO / "cases" / "terzaghi_mode1.toml", tmp_path)
     assert p.returncode == 0, p.stderr
@@ -35,6 +38,7 @@ def test_check_estimates_and_runs_nothing(tmp_path):
     assert abs(dt / 2.884e-6 - 1) < 0.5
 
 
+@pytest.mark.slow
 def test_check_of_a_bad_case_exits_3_naming_the_key(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text((REPO / "cases" / "terzaghi_mode1.toml").read_text()

@@ -29,6 +29,9 @@ import numpy as np
 import pytest
 from reference.cases import prism_mesh_toml
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 T_SIM = 1.0e-3
 N_SYNC = 10

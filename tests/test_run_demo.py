@@ -19,6 +19,9 @@ import pytest
 
 from coupler_cli.analytical import PoroelasticConstants, terzaghi_pressure, terzaghi_settlement
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 DEMO = REPO / "cases" / "demo.toml"
 L = 0.1        # column height [m]

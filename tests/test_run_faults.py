@@ -22,6 +22,9 @@ from test_run_orchestrator import after, children_of, wait_for
 
 from ipc.errors import EXIT_INTERRUPT, EXIT_LOST_PEER
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 N = 200
 
 

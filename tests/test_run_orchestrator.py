@@ -17,6 +17,9 @@ import pytest
 
 from ipc.errors import EXIT_CASE, EXIT_FAILED, EXIT_HANDSHAKE, EXIT_INTERRUPT, EXIT_TIMEOUT
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(HERE)]))

@@ -29,6 +29,9 @@ import numpy as np
 import pytest
 from test_run_coupled import B, drained_case, env, mldpm_run, read  # noqa: F401
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 N = 20
 
 

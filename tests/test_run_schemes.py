@@ -10,6 +10,9 @@ import numpy as np
 import pytest
 from test_run_coupled import N_SYNC, B, drained_case, env, mldpm_run, read  # noqa: F401
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def drained(env, tmp_path_factory):  # noqa: F811

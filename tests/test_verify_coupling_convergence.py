@@ -28,6 +28,9 @@ from pathlib import Path
 
 import pytest
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location(
     "coupling_convergence", REPO / "benchmarks" / "coupling_convergence.py")

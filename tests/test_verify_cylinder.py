@@ -68,6 +68,7 @@ def write_run(d: Path, case: Case, u_scale=1.0, p_shift=0.0, times=(1e-3, 2e-3),
     return d
 
 
+@pytest.mark.slow
 def test_profiles_csv_layout_and_physical_time(tmp_path):
     """One row per bin per output time, SI, physical time = k_time * mech time (exact)."""
     case = _case()
@@ -114,6 +115,7 @@ def test_errors_report_the_perturbation(tmp_path):
     assert e["displacement"]["change_from_previous_output_rel"] == pytest.approx(0.5, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_sweep_groups_by_nu_and_b(tmp_path):
     """Two seeds of one (nu, b): the table holds both, mean and spread of their errors."""
     case = _case()

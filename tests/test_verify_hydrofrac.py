@@ -126,6 +126,7 @@ def test_one_way_runs_write_nan_for_the_missing_field(tmp_path):
     assert np.isfinite(prof["pressure_Pa"]).all() and np.isnan(prof["displacement_m"]).all()
 
 
+@pytest.mark.slow
 def test_sweep_peak_table_and_figures(tmp_path):
     """Three b, two seeds each (one stopped early): mean and spread per b; maps for b = 0
     (with its flow-only companion) and b = 1; Fig. 17."""

@@ -39,6 +39,9 @@ from pathlib import Path
 
 import pytest
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location(
     "cylinder_strong_coupling", REPO / "benchmarks" / "cylinder_strong_coupling.py")

@@ -49,6 +49,9 @@ from coupler_cli.post import terzaghi as T
 from coupler_cli.post.results import PROFILE_COLUMNS, read_profiles
 from mldpm_case import Case, CaseError
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 P_TOL_FIRST = 0.04
 P_TOL = 0.04

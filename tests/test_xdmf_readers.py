@@ -161,6 +161,7 @@ def _pvbatch():
                     "where `apt-get install paraview xvfb` was run")
 
 
+@pytest.mark.slow
 def test_paraview_three_readers_every_field_and_time(samples):
     _pvbatch()
     files = [str(samples[k]) for k in ("mesh", "mech", "flow")]

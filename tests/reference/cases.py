@@ -10,14 +10,26 @@ from __future__ import annotations
 from mldpm_case.writer import dumps
 
 
-def prism_mesh_toml(size, seed: int, d_min: float, d_max: float,
-                    volume_fraction: float = 0.5, **aggregates) -> str:
+def prism_mesh_toml(
+    size, seed: int, d_min: float, d_max: float, volume_fraction: float = 0.5, **aggregates
+) -> str:
     """``[mesh]`` of a prism ``size`` [m] with aggregates ``d_min``..``d_max`` [m] (and any
     other ``[mesh.aggregates]`` key, e.g. ``n_F``)."""
-    return "\n" + dumps({"mesh": {
-        "geometry": "prism", "seed": seed, "size": [float(s) for s in size],
-        "aggregates": {"d_min": d_min, "d_max": d_max, "volume_fraction": volume_fraction,
-                       **aggregates}}})
+    return "\n" + dumps(
+        {
+            "mesh": {
+                "geometry": "prism",
+                "seed": seed,
+                "size": [float(s) for s in size],
+                "aggregates": {
+                    "d_min": d_min,
+                    "d_max": d_max,
+                    "volume_fraction": volume_fraction,
+                    **aggregates,
+                },
+            }
+        }
+    )
 
 
 def prism_mesh(size, seed: int, d_min: float, d_max: float, volume_fraction: float = 0.5):
@@ -44,14 +56,24 @@ def fixed(set_name: str, components=("all",), name: str | None = None) -> dict:
     return {"name": name or set_name, "set": set_name, "components": list(components)}
 
 
-def pulled(set_name: str, component: str, value: float, rise_time: float,
-           name: str | None = None) -> dict:
+def pulled(
+    set_name: str, component: str, value: float, rise_time: float, name: str | None = None
+) -> dict:
     """A ``[[mech.bc]]`` ramping ``component`` of ``set_name`` to ``value`` [m] over
     ``rise_time`` [s], then holding it."""
-    return {**fixed(set_name, (component,), name), "kind": "displacement", "value": value,
-            "history": "ramp", "rise_time": rise_time}
+    return {
+        **fixed(set_name, (component,), name),
+        "kind": "displacement",
+        "value": value,
+        "history": "ramp",
+        "rise_time": rise_time,
+    }
 
 
 #: rollers on the four sides of an oedometer column (normal displacement and rotations)
-ROLLERS = (fixed("left", ("ux", "r"), "roller_x"), fixed("right", ("ux", "r"), "roller_x2"),
-           fixed("front", ("uy", "r"), "roller_y"), fixed("back", ("uy", "r"), "roller_y2"))
+ROLLERS = (
+    fixed("left", ("ux", "r"), "roller_x"),
+    fixed("right", ("ux", "r"), "roller_x2"),
+    fixed("front", ("uy", "r"), "roller_y"),
+    fixed("back", ("uy", "r"), "roller_y2"),
+)

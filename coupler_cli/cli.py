@@ -7,11 +7,13 @@ their public names are importable from here as well.
 
 from __future__ import annotations
 
+import logging
 import sys
 from pathlib import Path
 
 import click
 
+from ipc import log
 from ipc.errors import EXIT_CASE, EXIT_FAILED, EXIT_OK
 from mldpm_case import Case, CaseError
 from mldpm_case.config import read_common
@@ -37,12 +39,11 @@ from .supervisor import (  # noqa: F401
     claim_out_dir,
     clean_stale_fifo_dirs,
     restrict_umask,
-    say,
     write_atomic,
 )
 from .sweep import run_sweep, sweep_variants  # noqa: F401
 
-_say = say
+_log = logging.getLogger(__name__)
 
 
 # ---------------------------------------------------------------------- CLI
@@ -66,6 +67,7 @@ _say = say
 def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, mech_ranks,
          check_only):
     """Run a coupled (or one-way) M-LDPM case: validate, mesh, launch both solvers."""
+    log.setup()
     for p in pythonpath:
         if p not in sys.path:
             sys.path.insert(0, p)
@@ -73,7 +75,7 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
     try:
         case = Case.load(case_file)
     except CaseError as exc:
-        _say(f"error: {exc}")
+        _log.error(f"error: {exc}")
         sys.exit(EXIT_CASE)
     if check_only:
         modules = {"mech": mech_module, "flow": flow_module}
@@ -83,25 +85,25 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
                 vcase = case
                 if variant is not None:
                     vcase = variant
-                    _say(f"variant {values}:")
+                    _log.info(f"variant {values}:")
                 for line in check_plan(validate(vcase, modules, mech_ranks)):
-                    _say(("  " if values else "") + line)
+                    _log.info(("  " if values else "") + line)
         except CaseError as exc:
-            _say(f"error: {exc}")
+            _log.error(f"error: {exc}")
             sys.exit(EXIT_CASE)
-        _say("mldpm-run --check: the case is valid; nothing was run")
+        _log.info("mldpm-run --check: the case is valid; nothing was run")
         sys.exit(EXIT_OK)
     if resume_dir is not None:
         if sweep or (out is not None and Path(out) != Path(resume_dir)):
-            _say("error: --resume RUN_DIR is the results folder; do not combine it with "
-                 "--sweep or another --out")
+            _log.error("error: --resume RUN_DIR is the results folder; do not combine it with "
+                       "--sweep or another --out")
             sys.exit(EXIT_CASE)
         out = resume_dir
     if out is None:
         try:
             name = read_common(case)["name"]
         except CaseError as exc:
-            _say(f"error: {exc}")
+            _log.error(f"error: {exc}")
             sys.exit(EXIT_CASE)
         out = Path("results") / name
     modules = {"mech": mech_module, "flow": flow_module}
@@ -112,7 +114,7 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
             code = run_case(case, Path(out), modules, pythonpath,
                             resume=resume_dir is not None, mech_ranks=mech_ranks)
     except OSError as exc:  # a full disk outside what run_case reports itself
-        _say(f"error: {exc.filename or out}: {exc.strerror or exc}")
+        _log.error(f"error: {exc.filename or out}: {exc.strerror or exc}")
         code = EXIT_FAILED
     sys.exit(code)
 

@@ -32,6 +32,7 @@ from __future__ import annotations
 import difflib
 import importlib
 import json
+import logging
 import os
 import sys
 import time
@@ -59,12 +60,11 @@ from .supervisor import (
     Interrupt,
     claim_out_dir,
     clean_stale_fifo_dirs,
-    say,
     watch,
     write_atomic,
 )
 
-_say = say
+_log = logging.getLogger(__name__)
 
 
 ROLES = ("mech", "flow")
@@ -290,18 +290,18 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         plan = validate(case, modules, mech_ranks)
         case = plan.case
     except CaseError as exc:
-        _say(f"error: {exc}")
+        _log.error(f"error: {exc}")
         return EXIT_CASE
     for note in plan.notes:
-        _say(f"note: {note}")
+        _log.warning(f"note: {note}")
     out = Path(out)
     try:
         lock = claim_out_dir(out)
     except CaseError as exc:
-        _say(f"error: {exc}")
+        _log.error(f"error: {exc}")
         return EXIT_CASE
     except OSError as exc:  # a full disk, a folder we may not write
-        _say(f"error: {out}: cannot make or lock the results folder: {exc.strerror or exc}")
+        _log.error(f"error: {out}: cannot make or lock the results folder: {exc.strerror or exc}")
         return EXIT_FAILED
     summary: dict = {
         "case": plan.name, "case_path": case.path, "mode": plan.mode,
@@ -320,18 +320,18 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         if resume:
             resume_from = resume_point(case, out)
             summary["resumed_from"] = resume_from
-            _say(f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
-                 f"(t = {plan.schedule.time(resume_from):g} s)")
+            _log.info(f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
+                      f"(t = {plan.schedule.time(resume_from):g} s)")
         (out / "case.toml").write_text(case.text)
         clean_stale_fifo_dirs()
-        _say(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}"
-             + (f"; mechanics on {plan.mech_ranks} MPI ranks ({plan.partition})"
-                if plan.mech_ranks > 1 else ""))
+        _log.info(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}"
+                  + (f"; mechanics on {plan.mech_ranks} MPI ranks ({plan.partition})"
+                     if plan.mech_ranks > 1 else ""))
         mesh_path, mesh_hash, counts = _mesh(case, out)
         summary.update(mesh_path=str(mesh_path) if mesh_path else None, mesh_hash=mesh_hash,
                        counts=counts)
         if mesh_path:
-            _say(f"mesh: {mesh_path} (hash {mesh_hash[:16]}), counts {counts}")
+            _log.info(f"mesh: {mesh_path} (hash {mesh_hash[:16]}), counts {counts}")
         roles = ROLES if plan.mode == "two-way" else (plan.mode,)
         if plan.mode == "two-way":
             fifo_dir = make_fifo_dir(prefix=FIFO_PREFIX)
@@ -364,7 +364,7 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         raise
     finally:
         if summary.get("error"):
-            _say(f"error: {summary['error']}")
+            _log.error(f"error: {summary['error']}")
         for c in children:
             c.close()
         if fifo_dir is not None:
@@ -388,21 +388,21 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         try:
             write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
         except OSError as exc:  # a full disk: say so; a previous summary stays whole
-            _say(f"error: cannot write {out / 'summary.json'}: {exc.strerror or exc}")
+            _log.error(f"error: cannot write {out / 'summary.json'}: {exc.strerror or exc}")
         lock.unlink(missing_ok=True)
     shares = [f"{c.role} {100 * c.summary['wait_share']:.1f}% "
               f"({c.summary.get('wait', 0.0):.2f} of {c.summary.get('wall', 0.0):.2f} s)"
               for c in children if c.summary.get("wait_share") is not None]
     if shares and plan.mode == "two-way":
-        _say("time waiting at sync points: " + ", ".join(shares))
+        _log.info("time waiting at sync points: " + ", ".join(shares))
     if code == EXIT_OK and case.has("post"):
         try:
             for p in _post.run(case, out):
-                _say(f"post: {p}")
+                _log.info(f"post: {p}")
         except Exception as exc:  # a failed plot must not hide a finished run
-            _say(f"post: failed ({type(exc).__name__}: {exc}); the run's results are intact; "
-                 f"retry with: mldpm-post {out}")
-    _say(f"mldpm-run: {summary['status']} (exit {code}) in {summary['wall']:.1f} s; results in {out}")
+            _log.info(f"post: failed ({type(exc).__name__}: {exc}); the run's results are intact; "
+                      f"retry with: mldpm-post {out}")
+    _log.info(f"mldpm-run: {summary['status']} (exit {code}) in {summary['wall']:.1f} s; results in {out}")
     return code
 
 

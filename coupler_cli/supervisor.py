@@ -18,6 +18,7 @@ import collections
 import ctypes
 import fcntl
 import json
+import logging
 import os
 import signal
 import stat
@@ -39,7 +40,6 @@ from ipc.errors import (
     EXIT_PEER_ABORT,
     EXIT_TIMEOUT,
 )
-from ipc.progress import say
 from mesh_gen.io import make_dirs
 from mldpm_case import CaseError
 
@@ -54,7 +54,7 @@ PR_SET_PDEATHSIG = 1
 
 
 
-_say = say
+_log = logging.getLogger(__name__)
 
 
 # ---------------------------------------------------------------------- children
@@ -310,7 +310,7 @@ def claim_out_dir(out: Path) -> Path:
                     f"{out}: another mldpm-run (pid {pid}) is writing there; wait for it or "
                     "choose another --out"
                 )
-            _say(f"note: {out}: taking over a stale lock left by a dead run (pid {pid})")
+            _log.warning(f"note: {out}: taking over a stale lock left by a dead run (pid {pid})")
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
         with os.fdopen(fd, "w") as f:
             f.write(str(os.getpid()))
@@ -391,8 +391,8 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
         if intr.signum is not None and interrupted_at is None:
             interrupted_at = time.monotonic()
             disp.done()
-            _say(f"mldpm-run: {signal.Signals(intr.signum).name} received, stopping "
-                 + " and ".join(c.role for c in children if c.poll() is None))
+            _log.info(f"mldpm-run: {signal.Signals(intr.signum).name} received, stopping "
+                      + " and ".join(c.role for c in children if c.poll() is None))
             # with checkpoints on, SIGTERM: each solver ends its window and checkpoints
             # it (ipc.runner.StopRequest); else SIGINT stops them at once
             stop_sig = signal.SIGTERM if plan.schedule.checkpoint_every else signal.SIGINT
@@ -411,8 +411,8 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
             for c in children:  # a peer that timed out waiting for a stopped solver
                 if c.poll() is None and _is_stopped(c.proc.pid):
                     c.was_stopped = True
-                    _say(f"mldpm-run: the {c.role} solver is stopped (SIGSTOP?): it sent "
-                         "nothing, so its peer timed out")
+                    _log.info(f"mldpm-run: the {c.role} solver is stopped (SIGSTOP?): it sent "
+                              "nothing, so its peer timed out")
                     bad = [c, *bad]
             failed = _culprit(bad)
             disp.done()
@@ -422,8 +422,8 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
                 time.sleep(0.05)
             for c in children:
                 if c.poll() is None:
-                    _say(f"mldpm-run: {failed.role} failed ({_describe_rc(failed.proc.returncode)}); "
-                         f"stopping {c.role}")
+                    _log.info(f"mldpm-run: {failed.role} failed ({_describe_rc(failed.proc.returncode)}); "
+                              f"stopping {c.role}")
                     c.stop(signal.SIGTERM, GRACE)
             continue
         if any(rc == 0 for rc in rcs.values()):
@@ -432,7 +432,7 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
             if time.monotonic() - done_at > plan.schedule.timeouts.io + GRACE:
                 for c in children:
                     if c.poll() is None:
-                        _say(f"mldpm-run: {c.role} did not end after its peer finished; stopping it")
+                        _log.info(f"mldpm-run: {c.role} did not end after its peer finished; stopping it")
                         c.stop(signal.SIGTERM, GRACE)
     disp.update(children, force=True)
     disp.done()
@@ -440,7 +440,7 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
         c._thread.join(2.0)
     rcs = {c.role: c.proc.returncode for c in children}
     if interrupted_at is not None:
-        _say("mldpm-run: interrupted; " + ", ".join(
+        _log.info("mldpm-run: interrupted; " + ", ".join(
             f"{r} {_describe_rc(rc)}" for r, rc in rcs.items()))
         return EXIT_INTERRUPT
     bad = [c for c in children if c.proc.returncode != 0]
@@ -448,14 +448,14 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
         return EXIT_OK
     # judged on all exits: the first one seen may be a peer reporting the culprit's abort
     failed = _culprit(bad)
-    _say(f"mldpm-run: the {failed.role} solver failed ({_describe_rc(failed.proc.returncode)}); "
-         f"its last error:\n  " + failed.last_error().replace("\n", "\n  "))
+    _log.error(f"mldpm-run: the {failed.role} solver failed ({_describe_rc(failed.proc.returncode)}); "
+               f"its last error:\n  " + failed.last_error().replace("\n", "\n  "))
     for c in children:
         if c is not failed:
             said = ""
             if c.proc.returncode == EXIT_TIMEOUT:  # its words say what the culprit did
                 said = ": " + c.last_error().splitlines()[-1].removeprefix("error: ")
-            _say(f"mldpm-run: {c.role}: {_describe_rc(c.proc.returncode)}{said}")
+            _log.info(f"mldpm-run: {c.role}: {_describe_rc(c.proc.returncode)}{said}")
     rc = failed.proc.returncode
     return rc if 0 < rc < 128 else EXIT_CHILD_FAILED
 

@@ -5,6 +5,7 @@ codes and ``sweep_case.toml`` the sweep's own case (for ``mldpm-post``)."""
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 from ipc.errors import (
@@ -17,9 +18,8 @@ from mldpm_case.config import read_common
 
 from . import post as _post
 from .run import DEFAULT_MODULES, run_case, validate
-from .supervisor import say
 
-_say = say
+_log = logging.getLogger(__name__)
 
 
 
@@ -43,7 +43,7 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
         read_common(case)
         variants = sweep_variants(case)
     except CaseError as exc:
-        _say(f"error: {exc}")
+        _log.error(f"error: {exc}")
         return EXIT_CASE
     out.mkdir(parents=True, exist_ok=True)
     # validate all variants before running any
@@ -58,15 +58,15 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
             vcase = validate(Case.from_text(text, str(path)),
                              {**DEFAULT_MODULES, **(modules or {})}, mech_ranks).case
         except CaseError as exc:
-            _say(f"error: variant {values}: {exc}")
+            _log.error(f"error: variant {values}: {exc}")
             return EXIT_CASE
         cases.append((values, sub, vcase))
-    _say(f"mldpm-run: sweep of {len(cases)} variants into {out}")
+    _log.info(f"mldpm-run: sweep of {len(cases)} variants into {out}")
     # the sweep's own case, for mldpm-post (also after a partial sweep)
     (out / "sweep_case.toml").write_text(case.text)
     results, worst = [], EXIT_OK
     for i, (values, sub, vcase) in enumerate(cases):
-        _say(f"--- variant {i + 1}/{len(cases)}: {values}")
+        _log.info(f"--- variant {i + 1}/{len(cases)}: {values}")
         code = run_case(vcase, sub, modules, extra_pythonpath, mech_ranks=mech_ranks)
         results.append({"values": values, "dir": sub.name, "exit_code": code})
         (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
@@ -76,14 +76,14 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
     done = [r for r in results if r["exit_code"] == EXIT_OK]
     if done and case.has("post"):
         if len(done) < len(results):
-            _say(f"post: {len(results) - len(done)} of {len(results)} variants failed; "
-                 "post-processing the others")
+            _log.info(f"post: {len(results) - len(done)} of {len(results)} variants failed; "
+                      "post-processing the others")
         try:
             for p in _post.run_sweep(case, out, done):
-                _say(f"post: {p}")
+                _log.info(f"post: {p}")
         except Exception as exc:  # a failed plot must not hide finished runs
-            _say(f"post: failed ({type(exc).__name__}: {exc}); the runs' results are intact; "
-                 f"retry with: mldpm-post {out}")
+            _log.info(f"post: failed ({type(exc).__name__}: {exc}); the runs' results are intact; "
+                      f"retry with: mldpm-post {out}")
     return worst
 
 

@@ -10,6 +10,7 @@ of :mod:`ipc.errors` (3: invalid case, 1: solver failure, ...).
 from __future__ import annotations
 
 import json
+import logging
 import os
 import sys
 from pathlib import Path
@@ -18,11 +19,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import click  # noqa: E402
 
+from ipc import log  # noqa: E402
 from ipc.errors import EXIT_OK, exit_code_for  # noqa: E402
-from ipc.progress import say  # noqa: E402
 from mldpm_case import CaseError  # noqa: E402
 
-_say = say
+_log = logging.getLogger(__name__)
 
 
 def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None,
@@ -52,27 +53,27 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
             mesh, _ = mesh_for_case(case)
         out_dir = Path(out) if out else Path("out") / Path(case_file).stem
         solver = FlowSolver(case, mesh, out_dir, schedule)
-        _say(f"[flow] {mesh.flow.n_nodes} flow nodes, {mesh.flow.n_elements} elements, "
-             f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
-             f"variant {solver.cfg.variant}; output {out_dir}")
+        _log.info(f"[flow] {mesh.flow.n_nodes} flow nodes, {mesh.flow.n_elements} elements, "
+                  f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
+                  f"variant {solver.cfg.variant}; output {out_dir}")
         if coupled:
             summary = run_coupled(solver, schedule, Path(coupled), "flow",
                                       resume_from=resume_from)
         else:
             summary = run_standalone(solver, schedule)
     except CaseError as exc:
-        _say(f"[flow] error: {exc}")
+        _log.error(f"[flow] error: {exc}")
         return exit_code_for(exc)
     except KeyboardInterrupt as exc:
-        _say("[flow] interrupted")
+        _log.info("[flow] interrupted")
         return exit_code_for(exc)
     except Exception as exc:  # the message matters more than the traceback
-        _say(f"[flow] failed: {type(exc).__name__}: {exc}")
+        _log.error(f"[flow] failed: {type(exc).__name__}: {exc}")
         return exit_code_for(exc)
     s = summary.get("solver", {})
-    _say(f"[flow] done: {s.get('steps')} steps, {s.get('newton_iterations')} Newton iterations "
-         f"(max {s.get('newton_max')} per step), mass-balance error {s.get('mass_error', 0):.2e}, "
-         f"wall {summary.get('wall', 0):.2f} s")
+    _log.info(f"[flow] done: {s.get('steps')} steps, {s.get('newton_iterations')} Newton iterations "
+              f"(max {s.get('newton_max')} per step), mass-balance error {s.get('mass_error', 0):.2e}, "
+              f"wall {summary.get('wall', 0):.2f} s")
     (out_dir / "flow_summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return EXIT_OK
 
@@ -89,6 +90,7 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
               help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume)")
 def main(case_file, mesh_path, out, coupled, resume_from):
     """Run the Flow Lattice Model of CASE (TOML, SI units)."""
+    log.setup()
     sys.exit(run(case_file, mesh_path, out, coupled, resume_from))
 
 

@@ -23,13 +23,15 @@ letting the solver compute to the next sync point for nothing.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 
 from mldpm_case.plain import plain
+
+from . import log as _logsetup
 
 #: environment variable the orchestrator sets to ask for machine-readable lines
 ENV = "MLDPM_PROGRESS"
@@ -37,6 +39,7 @@ PREFIX = "@progress "
 EVENT_PREFIX = "@event "
 
 _watchdogs: list[Callable[[], None]] = []
+_log = logging.getLogger(__name__)
 
 
 def machine_mode() -> bool:
@@ -68,13 +71,12 @@ def _plain(d: dict) -> dict:
 
 
 def say(line: str) -> None:
-    """One line on stderr for the user (or the orchestrator), flushed; a closed pipe
-    is ignored (the reader went away). The one such helper of the project."""
-    try:
-        sys.stderr.write(line + "\n")
-        sys.stderr.flush()
-    except (BrokenPipeError, ValueError):
-        pass
+    """One line for the user (or the orchestrator) through the ``ipc`` logger: the
+    progress and event lines, and the messages of a command that has not set up logging
+    itself (``mldpm-calibrate``; :func:`ipc.log.setup` is done here for it, once)."""
+    if not _logsetup.is_setup():
+        _logsetup.setup()
+    _log.info(line)
 
 
 class Progress:

@@ -52,6 +52,7 @@ names and lengths must match the handshake counts.
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import signal
 import sys
@@ -64,7 +65,7 @@ import numpy as np
 
 from mldpm_case.plain import plain as _plain
 
-from . import checkpoint, version
+from . import checkpoint, log, version
 from . import progress as _progress
 from .channel import FifoChannel, peer_of
 from .contract import FLOW_TO_MECH, MECH_TO_FLOW
@@ -81,8 +82,6 @@ from .schedule import STEP_FACTOR, STEP_FLOOR, Schedule
 from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
-say = _progress.say
-
 #: handshake keys compared exactly (after the solver's info and the schedule)
 _COMPARED = ("protocol_version", "package_version", "source_digest", "mesh_fingerprint",
              "counts", "k_time", "scheme", "sync_times", "biot_coefficient", "coupling",
@@ -92,7 +91,7 @@ FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "p
                "pressure_applied": "tets"}
 
 
-_log = say
+_log = logging.getLogger(__name__)
 
 
 # ---------------------------------------------------------------------- standalone
@@ -107,7 +106,7 @@ def run_standalone(solver, schedule: Schedule) -> dict:
     role = getattr(solver, "role", "?")
     t0 = time.monotonic()
     prog = _progress.Progress(role, t_end=schedule.t_sim)
-    _log(f"[{role}] standalone run; {schedule.describe()}")
+    _log.info(f"[{role}] standalone run; {schedule.describe()}")
     ok = False
     try:
         solver.initialize()
@@ -128,7 +127,7 @@ def run_standalone(solver, schedule: Schedule) -> dict:
     out = {"role": role, "mode": "standalone", "steps": schedule.n_steps, "wall": wall,
            "wait": 0.0, "wait_share": 0.0, "solver": _plain(summary)}
     _progress.emit_event("summary", **{k: v for k, v in out.items() if k != "solver"})
-    _log(f"[{role}] done: {schedule.n_steps} steps in {wall:.2f} s")
+    _log.info(f"[{role}] done: {schedule.n_steps} steps in {wall:.2f} s")
     return out
 
 
@@ -136,7 +135,7 @@ def _safe_finalize(solver) -> None:
     try:
         solver.finalize()
     except Exception as exc:  # the original error matters more
-        _log(f"[{getattr(solver, 'role', '?')}] finalize after error failed: {exc}")
+        _log.info(f"[{getattr(solver, 'role', '?')}] finalize after error failed: {exc}")
 
 
 # ---------------------------------------------------------------------- coupled
@@ -154,8 +153,8 @@ def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str,
     old = _install_sigterm(stop, defer=schedule.checkpoint_every > 0)
     try:
         chan = FifoChannel(Path(fifo_dir), role, schedule.timeouts)
-        _log(f"[{role}] opening channel {fifo_dir} (waiting up to "
-             f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)")
+        _log.info(f"[{role}] opening channel {fifo_dir} (waiting up to "
+                  f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)")
         chan.open()
         return couple(solver, schedule, chan, resume_from=resume_from, stop=stop)
     finally:
@@ -175,7 +174,7 @@ def _install_sigterm(stop: StopRequest | None = None, defer: bool = False):
         name = signal.Signals(signum).name
         if defer and stop is not None and stop.armed and stop.signal_name is None:
             stop.signal_name = name
-            _log(f"{name}: stopping at the end of this window, after its checkpoint")
+            _log.info(f"{name}: stopping at the end of this window, after its checkpoint")
             return
         raise Interrupted(f"stopped by signal {name}")
     try:
@@ -301,8 +300,8 @@ class _Sync:
         self.n_sync += 1
         if self.log_fields:
             self.log_fields = False
-            _log(f"[{self.role}] exchanging: sends {', '.join(self.own_names())}; receives "
-                 + ", ".join(f"{k} {v.shape}" for k, v in msg.fields.items()))
+            _log.info(f"[{self.role}] exchanging: sends {', '.join(self.own_names())}; receives "
+                      + ", ".join(f"{k} {v.shape}" for k, v in msg.fields.items()))
         return msg
 
     def recv_fields(self, step: int) -> dict:
@@ -395,7 +394,7 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
     step = 0
     finalized = False
     try:
-        _log(f"[{role}] {schedule.describe()}")
+        _log.info(f"[{role}] {schedule.describe()}")
         restart = _Restart(solver, schedule, role, resume_from)
         # ---- init sync point
         mine = hello_info(solver.initialize(), schedule, role)
@@ -409,8 +408,8 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
                 + "\n  ".join(diffs)
             )
         sync.counts = dict(mine.get("counts") or theirs.get("counts") or {})
-        _log(f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
-             f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}")
+        _log.info(f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
+                  f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}")
         _setup_stabilization(solver, schedule, mine, theirs, role)
         scheme = make_scheme(solver, schedule, sync, _log)
         n = schedule.n_steps
@@ -457,8 +456,8 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
                "solver": summary, "peer": peer_final.get("summary", {})}
         _progress.emit_event("summary", **{k: v for k, v in out.items()
                                            if k not in ("solver", "peer")})
-        _log(f"[{role}] coupled run done: {n} steps in {wall:.2f} s, "
-             f"{100 * out['wait_share']:.1f}% waiting at sync points")
+        _log.info(f"[{role}] coupled run done: {n} steps in {wall:.2f} s, "
+                  f"{100 * out['wait_share']:.1f}% waiting at sync points")
         return out
     except BaseException as exc:
         text = _error_text(exc)
@@ -512,8 +511,8 @@ class _Restart:
             self.old_results.unlink(missing_ok=True)
         if hasattr(self.solver, "_n_frames"):
             self.solver._n_frames = self.frames
-        _log(f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
-             f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)")
+        _log.info(f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
+                  f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)")
 
     def after_window(self, scheme, force: bool = False) -> None:
         every = self.schedule.checkpoint_every
@@ -562,12 +561,12 @@ def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict,
             f"mechanics reported {k_dr!r}; set [coupling] drained_bulk_modulus [Pa]")
     b = float(mine.get("biot_coefficient") or 0.0)
     if b == 0.0:
-        _log(f"[{role}] fixed-stress: b = 0, nothing to stabilise")
+        _log.info(f"[{role}] fixed-stress: b = 0, nothing to stabilise")
         return
     beta = b * b / float(k_dr)
     solver.set_fixed_stress(beta)
-    _log(f"[{role}] fixed-stress split: beta = b^2/K_dr = {beta:.4g} 1/Pa "
-         f"(K_dr = {float(k_dr):.4g} Pa)")
+    _log.info(f"[{role}] fixed-stress split: beta = b^2/K_dr = {beta:.4g} 1/Pa "
+              f"(K_dr = {float(k_dr):.4g} Pa)")
 
 
 def _error_text(exc: BaseException) -> str:
@@ -599,7 +598,9 @@ def main_guard(fn: Callable[[], object]) -> int:
     """Run a solver CLI body; map its exception to an exit code (ipc.errors).
 
     Prints ``error: <text>`` (and for unexpected errors the traceback) to
-    stderr. Solver CLIs end with ``sys.exit(main_guard(body))``."""
+    stderr. Solver CLIs end with ``sys.exit(main_guard(body))``; it sets up their
+    messages' handler (:func:`ipc.log.setup`) first."""
+    log.setup()
     try:
         fn()
         return EXIT_OK
@@ -609,8 +610,8 @@ def main_guard(fn: Callable[[], object]) -> int:
             # HDF5 crashes (SIGSEGV) when it later releases a file whose write failed
             # for lack of space: say so and leave without running the finalizers; the
             # peer has had the abort
-            _log(f"error: no space left on device while writing results ({exc}); free space "
-                 "or choose another --out (the results file may be unreadable: HDF5 does not survive a failed write)")
+            _log.error(f"error: no space left on device while writing results ({exc}); free space "
+                       "or choose another --out (the results file may be unreadable: HDF5 does not survive a failed write)")
             try:
                 sys.stderr.flush()
                 sys.stdout.flush()
@@ -618,7 +619,7 @@ def main_guard(fn: Callable[[], object]) -> int:
                 os._exit(code)
         if not isinstance(exc, (IpcError, KeyboardInterrupt)) and code != 3:
             traceback.print_exc()
-        _log(f"error: {_error_text(exc)}")
+        _log.error(f"error: {_error_text(exc)}")
         return code
 
 

@@ -10,14 +10,13 @@ cached) from ``[mesh]``. Exit codes follow ``ipc.errors``.
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import time
 from pathlib import Path
 
 import click
-
-from ipc.progress import say
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 # OpenMP threads sleep at the end of the facet loop instead of spinning: with a
@@ -27,7 +26,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
-_log = say
+_log = logging.getLogger(__name__)
 
 
 def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None,
@@ -58,26 +57,26 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
         from mesh_gen.cache import mesh_for_case
 
         mesh, mesh_path = mesh_for_case(case)
-    _log(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
-         f"{mesh.facets.n} facets ({time.monotonic() - t0:.1f} s)")
+    _log.info(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
+              f"{mesh.facets.n} facets ({time.monotonic() - t0:.1f} s)")
     out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"
     solver = MechSolver(case, mesh, out_dir, schedule=schedule,
                         progress=Progress("mech", t_end=schedule.t_sim))
-    _log(f"[mech] dt = {solver.dt:.4g} s (stable limit {solver.dt_stable:.4g} s, "
-         f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
-         f"; results in {out_dir}/mech.h5")
+    _log.info(f"[mech] dt = {solver.dt:.4g} s (stable limit {solver.dt_stable:.4g} s, "
+              f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
+              f"; results in {out_dir}/mech.h5")
     if coupled:
         result = run_coupled(solver, schedule, Path(coupled), "mech", resume_from=resume_from)
     else:
         result = run_standalone(solver, schedule)
     s = result.get("solver", {}) if isinstance(result, dict) else {}
     if s:
-        _log(f"[mech] done: {s.get('steps')} steps to t = {s.get('t'):.4g} s in "
-             f"{s.get('wall', 0.0):.1f} s ({s.get('facet_updates_per_s', 0.0):.3g} facet updates/s)"
-             f"; energy: external {s.get('energy_external', 0.0):.4g} J, elastic "
-             f"{s.get('energy_elastic', 0.0):.4g} J, dissipated "
-             f"{s.get('energy_dissipated', 0.0):.4g} J, kinetic {s.get('energy_kinetic', 0.0):.4g}"
-             f" J, damping {s.get('energy_damping', 0.0):.4g} J")
+        _log.info(f"[mech] done: {s.get('steps')} steps to t = {s.get('t'):.4g} s in "
+                  f"{s.get('wall', 0.0):.1f} s ({s.get('facet_updates_per_s', 0.0):.3g} facet updates/s)"
+                  f"; energy: external {s.get('energy_external', 0.0):.4g} J, elastic "
+                  f"{s.get('energy_elastic', 0.0):.4g} J, dissipated "
+                  f"{s.get('energy_dissipated', 0.0):.4g} J, kinetic {s.get('energy_kinetic', 0.0):.4g}"
+                  f" J, damping {s.get('energy_damping', 0.0):.4g} J")
     return result
 
 

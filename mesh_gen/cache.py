@@ -13,8 +13,8 @@ else ``~/.cache/mldpm``.
 from __future__ import annotations
 
 import json
+import logging
 import os
-import sys
 from pathlib import Path
 
 from mesh_gen.build import Progress, build_mesh_from_params
@@ -22,6 +22,8 @@ from mesh_gen.io import MeshFileError, read_mesh, write_mesh
 from mesh_gen.mesh import Mesh
 from mesh_gen.params import DeckMeshParams
 from mldpm_case import Case, CaseConfig, as_config, require
+
+_log = logging.getLogger(__name__)
 
 
 def default_cache_dir() -> Path:
@@ -57,7 +59,7 @@ def mesh_for_case(case: CaseConfig | Case, cache_dir: str | Path | None = None,
                     progress(f"reusing cached mesh {path}")
                 return mesh, path
         except MeshFileError as exc:  # damaged, edited or of another version: make it anew
-            print(f"note: rebuilding the cached mesh: {exc}", file=sys.stderr, flush=True)
+            _log.warning(f"note: rebuilding the cached mesh: {exc}")
     if isinstance(params, DeckMeshParams):
         from mesh_gen.deck_import import import_deck
 

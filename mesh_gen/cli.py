@@ -10,6 +10,7 @@ Examples::
 
 from __future__ import annotations
 
+import logging
 import sys
 import time
 from pathlib import Path
@@ -17,21 +18,22 @@ from pathlib import Path
 import click
 import numpy as np
 
+from ipc import log
 from mesh_gen.io import MeshFileError, write_mesh
 from mesh_gen.mesh import Mesh
 from mldpm_case import CaseError, load
 
+_log = logging.getLogger(__name__)
+
 
 class _Progress:
-    """Step messages with the elapsed time, on stderr."""
+    """Step messages with the elapsed time (info: ``--quiet`` hides them)."""
 
-    def __init__(self, quiet: bool) -> None:
+    def __init__(self) -> None:
         self.t0 = time.perf_counter()
-        self.quiet = quiet
 
     def __call__(self, msg: str) -> None:
-        if not self.quiet:
-            click.echo(f"[{time.perf_counter() - self.t0:7.2f} s] {msg}", err=True)
+        _log.info(f"[{time.perf_counter() - self.t0:7.2f} s] {msg}")
 
 
 def summary(mesh: Mesh, seconds: float) -> str:
@@ -92,7 +94,8 @@ def summary(mesh: Mesh, seconds: float) -> str:
 def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | None,
          deck_tets: str, xdmf: bool, quiet: bool) -> None:
     """Generate the LDPM mesh (particles, tets, facets, flow lattice) of CASE into OUTPUT."""
-    progress = _Progress(quiet)
+    log.setup(logging.WARNING if quiet else logging.INFO)
+    progress = _Progress()
     t0 = time.perf_counter()
     try:
         if deck is not None:
@@ -126,7 +129,7 @@ def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | No
             written = write_xdmf(mesh, output.with_suffix(".xdmf"))
             progress(f"wrote {written}")
     except (CaseError, MeshFileError, ValueError, OSError) as exc:
-        click.echo(f"mldpm-mesh: error: {exc}", err=True)
+        _log.error(f"mldpm-mesh: error: {exc}")
         sys.exit(2)
     click.echo(summary(mesh, time.perf_counter() - t0))
     click.echo(f"wrote {output}")

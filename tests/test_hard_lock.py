@@ -22,7 +22,7 @@ TRIALS = 150
 
 
 def _worker(out, barrier, results):
-    supervisor._say = lambda msg: None  # the take-over notes
+    supervisor._log.disabled = True  # the take-over notes
     lock = out / cli.LOCK_NAME
     while True:
         barrier.wait()  # start

@@ -15,13 +15,16 @@ non-zero with its own "BAD TERMINATION" report.
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import shutil
 import sys
 import time
 from pathlib import Path
 
-from ..cli import _log  # noqa: E402  (sets the BLAS/OpenMP thread defaults of mldpm-mech)
+from .. import cli as _mech_cli  # noqa: F401  (sets the BLAS/OpenMP thread defaults of mldpm-mech)
+
+_log = logging.getLogger(__name__)
 
 
 def mpiexec_command(n_ranks: int, case: str, mesh: str | None = None, out: str | None = None,
@@ -101,13 +104,13 @@ def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "m
                                    comm=comm, progress=Progress("mech", t_end=schedule.t_sim))
     q = solver.quality()
     if rank == 0:
-        _log(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
-             f"{mesh.facets.n} facets; {size} ranks ({method}: cut {q['edge_cut_facets']} "
-             f"facets = {100 * q['edge_cut_fraction']:.2f} %, work imbalance "
-             f"{q['work_imbalance']:.3f}, redundant tets {100 * q['redundant_tets']:.2f} %, "
-             f"halo {sum(q['halo_bytes_per_step'])} B/step) set up in "
-             f"{time.monotonic() - t0:.1f} s; dt = {solver.dt:.4g} s; results in "
-             f"{out_dir}/mech.h5")
+        _log.info("[mech] mesh %s: %d particles, %d tets, %d facets; %d ranks (%s: cut %d "
+                  "facets = %.2f %%, work imbalance %.3f, redundant tets %.2f %%, halo %d B/step) "
+                  "set up in %.1f s; dt = %.4g s; results in %s/mech.h5", mesh_path,
+                  mesh.particles.n, mesh.tets.n, mesh.facets.n, size, method,
+                  q["edge_cut_facets"], 100 * q["edge_cut_fraction"], q["work_imbalance"],
+                  100 * q["redundant_tets"], sum(q["halo_bytes_per_step"]),
+                  time.monotonic() - t0, solver.dt, out_dir)
     if coupled:
         from .coupled import run_coupled_ranks
 
@@ -121,12 +124,13 @@ def run(case_path: str, mesh_path: str | None, out: str | None, method: str = "m
             solver.write_output()
     s = solver.finalize()
     if rank == 0:
-        _log(f"[mech] done: {s['steps']} steps to t = {s['t']:.4g} s in {s['wall']:.1f} s "
-             f"({s['facet_updates_per_s']:.3g} facet updates/s on {size} ranks; halo "
-             f"{s['halo_bytes_per_step']} B/step, longest halo wait {s['halo_wait_max_s']:.2f} s"
-             f"; output {s['output_seconds']:.2f} s); energy: external "
-             f"{s['energy_external']:.4g} J, elastic {s['energy_elastic']:.4g} J, dissipated "
-             f"{s['energy_dissipated']:.4g} J, kinetic {s['energy_kinetic']:.4g} J")
+        _log.info("[mech] done: %s steps to t = %.4g s in %.1f s (%.3g facet updates/s on %d "
+                  "ranks; halo %s B/step, longest halo wait %.2f s; output %.2f s); energy: "
+                  "external %.4g J, elastic %.4g J, dissipated %.4g J, kinetic %.4g J",
+                  s["steps"], s["t"], s["wall"], s["facet_updates_per_s"], size,
+                  s["halo_bytes_per_step"], s["halo_wait_max_s"], s["output_seconds"],
+                  s["energy_external"], s["energy_elastic"], s["energy_dissipated"],
+                  s["energy_kinetic"])
     return s
 
 
@@ -142,6 +146,9 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--resume-from", type=int, default=None,
                     help="restart a coupled run from its checkpoint at this sync point")
     args = ap.parse_args(argv)
+    from ipc import log
+
+    log.setup()
     from mpi4py import MPI
 
     from ipc.errors import exit_code_for
@@ -156,7 +163,7 @@ def main(argv: list[str] | None = None) -> None:
             import traceback
 
             traceback.print_exc()
-        _log(f"[mech rank {comm.Get_rank()}/{comm.Get_size()}] error: {exc}")
+        _log.error(f"[mech rank {comm.Get_rank()}/{comm.Get_size()}] error: {exc}")
         comm.Abort(code or 1)
     sys.exit(0)
 

@@ -19,11 +19,12 @@ error on rank 0 aborts the job after ``run_coupled`` has sent that message.
 
 from __future__ import annotations
 
-import sys
+import logging
 import time
 
 #: seconds a failed follower waits for rank 0 to report the error before aborting
 FOLLOWER_GRACE = 5.0
+_log = logging.getLogger(__name__)
 
 
 class Leader:
@@ -68,9 +69,7 @@ def follow(solver, comm) -> None:
             else:
                 getattr(solver, name)(*args, **kwargs)
         except BaseException as exc:
-            sys.stderr.write(f"[mech rank {comm.Get_rank()}/{comm.Get_size()}] error in "
-                             f"{name}: {exc}\n")
-            sys.stderr.flush()
+            _log.error(f"[mech rank {comm.Get_rank()}/{comm.Get_size()}] error in {name}: {exc}")
             time.sleep(FOLLOWER_GRACE)
             comm.Abort(exit_code_for(exc) or 1)
 

@@ -10,8 +10,9 @@ mechanics (issue 15).
   *bit-identical* to its first pass (``atol = 0``: each rank restores exactly the
   arrays it steps, so anything but equality is a missing piece of state), on the
   fracturing compression of ``test_coupling_state``. The restart state
-  (``restart_state``, gathered on rank 0) has the serial solver's keys and shapes,
-  and a fresh 2-rank solver loaded from it continues bit-identically.
+  (``restart_state``, gathered on rank 0) has the serial solver's keys and shapes;
+  a fresh 2-rank solver loaded from it continues bit-identically, and the serial
+  solver loaded from it continues to round-off (1e-9 of the largest value).
 * Through ``mldpm-run --mech-ranks 2`` with the real solvers over FIFOs (the
   drained column of ``test_run_restart``, implicit IQN-ILS, ``checkpoint_every =
   4``): kill -9 of one mechanics rank once the second checkpoint exists ends the
@@ -224,6 +225,18 @@ def test_restart_state_is_the_serial_layout_and_resumes_bit_identically(two_rank
     np.testing.assert_array_equal(d["whole_scalars"][0], WINDOW)
     for k in ("u", "strain", "traction", "opening", "ev", "history"):
         np.testing.assert_array_equal(d[f"resumed_{k}"], d[f"pass1_{k}"], err_msg=k)
+    # the serial solver resumes from the 2-rank checkpoint: the same window to round-off
+    # (1e-9 of the largest value; the serial sums over threads, not over rank slabs)
+    serial.load_state({k: d[f"whole_{k}"] for k in want})
+    serial.hold_next_window_pressure = True
+    _, p_target = np.random.default_rng(0).uniform(0, 1e6, (2, serial.mesh.tets.n))
+    serial.fields_in({"pressure": p_target})
+    serial.advance_to(T_END)
+    for k, x in (("u", serial.state.u), ("history", serial.history)):
+        ref = d[f"pass1_{k}"]
+        rel = np.abs(x - ref).max() / np.abs(ref).max()
+        print(f"serial resumed from the 2-rank checkpoint: {k} {rel:.2e}")
+        assert rel < 1e-9, (k, rel)
 
 
 # ---------------------------------------------------------------------- mldpm-run

@@ -154,14 +154,26 @@ def _errors(d: Path) -> dict:
 
 
 def collect(out: Path) -> dict:
-    """{(mode, d_min_mm): [errors.json of each finished seed]} under ``out``."""
+    """{(mode, d_min_mm): [errors.json of each finished seed]} under ``out``: the sweeps of
+    :func:`run`, then folders named ``..._prior`` (runs of the same cases made before,
+    copied in) for the seeds :func:`run` has not made."""
     found: dict = {}
-    for sd in sorted(out.glob("mode*_d*_s*")):
-        m = re.fullmatch(r"mode(\d)_d([\d.]+)_s\d+", sd.name)
+    seen = set()
+    dirs = sorted(out.glob("mode*_d*_s*"), key=lambda p: (p.name.endswith("_prior"), p.name))
+    for sd in dirs:
+        m = re.fullmatch(r"mode(\d)_d([\d.]+)_s\d+(_prior)?", sd.name)
         if m is None:
             continue
+        key = (int(m.group(1)), float(m.group(2)))
         for d in _runs(sd):
-            found.setdefault((int(m.group(1)), float(m.group(2))), []).append(_errors(d))
+            seed = json.loads((sd / "sweep.json").read_text())
+            seed = next(r["values"].get("mesh.seed") for r in seed if r["dir"] == d.name)
+            if (key, seed) in seen:
+                continue
+            seen.add((key, seed))
+            e = _errors(d)
+            e["dir"] = str(d)
+            found.setdefault(key, []).append(e)
     return found
 
 
@@ -190,7 +202,7 @@ def table(found: dict) -> dict:
                                        "min": v.min(axis=0).tolist(),
                                        "max": v.max(axis=0).tolist()}
     for mode, rows in res.items():
-        ds = np.array(sorted(rows))
+        ds = np.array(sorted(rows, reverse=True))
         rates = {}
         for ref in ("affine", "measured"):
             for key, _ in MEASURES:

@@ -163,6 +163,9 @@ class Child:
         if self.error_event.get("error"):
             return str(self.error_event["error"])
         lines = [ln for ln in self.tail if ln.strip()]
+        mpi = mpi_rank_failure(lines)
+        if mpi:
+            return mpi
         for i in range(len(lines) - 1, -1, -1):
             if lines[i].startswith("error:") or "Traceback" in lines[i]:
                 return "\n".join(lines[i:][-n:])
@@ -171,6 +174,24 @@ class Child:
     @property
     def wall(self) -> float:
         return (self.t_end or time.monotonic()) - self.t_start
+
+
+def mpi_rank_failure(lines: list[str]) -> str | None:
+    """mpiexec's (MPICH hydra's) report of an MPI rank that died, as one line naming its
+    pid and how it ended; None if ``lines`` hold no such report."""
+    if not any("BAD TERMINATION OF ONE OF YOUR APPLICATION PROCESSES" in ln for ln in lines):
+        return None
+
+    def field(key: str) -> str | None:
+        for ln in lines:
+            if key in ln:
+                return ln.split(key, 1)[1].strip()
+        return None
+
+    pid = (field("=   PID ") or "?").split()[0]
+    how = field("EXIT STRING:") or f"exit code {field('EXIT CODE:') or '?'}"
+    return (f"an MPI rank of the mechanics (pid {pid}) ended: {how}; mpiexec ended the "
+            "other ranks (its report is in mech.log)")
 
 
 def _describe_rc(rc: int | None) -> str:

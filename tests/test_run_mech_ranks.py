@@ -325,8 +325,10 @@ def test_killed_rank_ends_the_run_and_resume_on_two_ranks_equals_uninterrupted(r
         if p.poll() is None:
             p.kill()
     assert p.returncode != 0 and took < KILL_BOUND, (p.returncode, took, err[-2000:])
-    assert "the mech solver failed" in err and f"PID {victim}" in err, err[-3000:]
-    assert "signal 9" in err or "Killed" in err, err[-3000:]
+    assert "the mech solver failed" in err, err[-3000:]
+    assert (f"an MPI rank of the mechanics (pid {victim}) ended: Killed (signal 9); mpiexec "
+            "ended the other ranks") in err, err[-3000:]
+    assert "flow: exit code 5 (lost peer)" in err, err[-3000:]
     left = [pid for pid in procs if _alive(pid)]
     assert not left, {pid: procs[pid] for pid in left}
     assert fifo.name.startswith("mldpm-ipc-") and not fifo.exists(), fifo

@@ -10,7 +10,8 @@ ran (grasslDisk-fracture.inp of kingyin3613/MLDPMcoupling-Abq).
   every output time to 1e-12 of 20 MPa, rise to 10 MPa at 5 ms and hold 20 MPa
   from 10 ms to t_sim.
 * The options sweep varies only ``[flow] boundary_layer`` / ``crack_storage``,
-  ``[biot] b`` and the seed: every other read value equals the deck case's.
+  ``[biot] b`` and the seed: every other read value equals the deck case's, and
+  it stops at 4 ms (8 MPa) with the deck case's first 16 outputs and syncs.
 """
 
 from __future__ import annotations
@@ -70,5 +71,10 @@ def test_options_sweep_varies_only_the_options(deck):
         assert cfg.mech.material == replace(deck.mech.material, b=b) and len(cfg.mech.bcs) == 0
         assert f.bcs == deck.flow.bcs and f.material == replace(deck.flow.material, b=b)
         assert cfg.coupling.k_time == deck.coupling.k_time
-        np.testing.assert_array_equal(cfg.coupling.output_times, deck.coupling.output_times)
+        # stopped at 8 MPa: the deck case's first 16 outputs and syncs
+        out = cfg.coupling.output_times
+        assert out.size == 16 and cfg.coupling.t_sim == 4e-3
+        np.testing.assert_array_equal(out, deck.coupling.output_times[:16])
+        np.testing.assert_array_equal(cfg.coupling.sync_times,
+                                      deck.coupling.sync_times[: cfg.coupling.sync_times.size])
     assert len(seen) == 12

@@ -12,6 +12,10 @@ Prints the command's output and, last, one JSON line. Heavy (minutes): run it un
 the shared lock.
 
     python benchmarks/calibrate_strength.py [CASE] [--E 30e9 --nu 0.18 --ft 3e6 --GF 80]
+    python benchmarks/calibrate_strength.py CASE --tension-only [--seed N] [--transits 40]
+
+``--tension-only``: one virtual tension test (seconds) with CASE's own ``[mech.material]``
+(e.g. a case written by the fit) on its grading, one JSON line.
 """
 
 from __future__ import annotations
@@ -45,7 +49,13 @@ def main() -> None:
     ap.add_argument("--GF", default="80")
     ap.add_argument("--r-st", default="2.7")
     ap.add_argument("--check-seeds", default="2,3")
+    ap.add_argument("--tension-only", action="store_true")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--transits", type=float, default=40.0)
     a = ap.parse_args()
+    if a.tension_only:
+        one_test(a.case, a.seed, a.transits)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         out, js = Path(tmp) / "fitted.toml", Path(tmp) / "fit.json"
         t0 = time.perf_counter()
@@ -79,6 +89,22 @@ def main() -> None:
                                                      "seconds", "test_seconds", "checks",
                                                      "kinetic_ratio", "dynamic_ratio")},
                       "tests": len(s["evaluations"]), "rates": rates}))
+
+
+def one_test(path: str, seed: int | None, transits: float) -> None:
+    import mech_solver.settings  # noqa: F401  (registers [mech])
+    import mesh_gen.params  # noqa: F401  (registers [mesh])
+    from mldpm_case import load
+
+    cfg = load(path, ("mesh", "mech"))
+    seed = cfg.mesh.seed if seed is None else seed
+    mat = replace(cfg.mech.material, elastic_only=False)
+    r = tension_test(specimen_of(cfg.mesh, seed), mat, transits=transits)
+    print(json.dumps({"case": path, "seed": seed, "transits": transits, "sigma_t": mat.sigma_t,
+                      "l_t": mat.l_t, "E0": mat.E0, "alpha": mat.alpha, "ft": r.ft, "GF": r.GF,
+                      "kinetic_ratio": r.kinetic_ratio, "dynamic_ratio": r.dynamic_ratio,
+                      "residual_force": r.residual_force, "steps": r.steps,
+                      "particles": r.particles, "facets": r.facets, "seconds": r.seconds}))
 
 
 if __name__ == "__main__":

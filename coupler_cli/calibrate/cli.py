@@ -259,7 +259,7 @@ def _fit_strength(case, material, strength: dict, seed: int | None) -> dict:
     """Fit sigma_t, l_t on one seed, re-test on the check seeds; print and return the record."""
     from .tension import specimen_of, tension_test
 
-    seed = case.mesh.seed if seed is None else seed
+    seed = getattr(case.mesh, "seed", 1) if seed is None else seed   # a deck mesh: no seed
     spec = specimen_of(case.mesh, seed, *strength["specimen"])
     t0 = time.perf_counter()
     f = fit_strength(spec, material, strength["ft"], strength["GF"], progress=_say)

@@ -161,8 +161,6 @@ def fit_strength(spec, material, ft_target: float, GF_target: float,
     E0 = material.E0
     if transits is None:
         transits = TRANSITS
-    if mesh is None:
-        mesh = build_specimen_mesh(spec, material)
     l_lo = L_T_MIN_DMIN * spec.d_min
     l_hi = L_T_MAX_HEIGHT * spec.size[2]
     sigma0 = ft_target / FT_RATIO_GUESS
@@ -174,6 +172,8 @@ def fit_strength(spec, material, ft_target: float, GF_target: float,
             f"GF/G_t ~ {GF_RATIO_GUESS}), outside {l_lo:.3g}..{l_hi:.3g} m "
             f"({L_T_MIN_DMIN} d_min to {L_T_MAX_HEIGHT} specimen heights); "
             + ("lower --GF or raise --ft" if l0 > l_hi else "raise --GF or lower --ft"))
+    if mesh is None:
+        mesh = build_specimen_mesh(spec, material)
     evaluations: list[tuple[float, float, float, float, float]] = []
     state: dict = {"f": FT_RATIO_GUESS, "last": None}
     results: dict = {}

@@ -10,10 +10,10 @@ What is checked, and why the bounds are what they are:
 * The fit meets its targets on its seed: ft within 1 % and GF within 10 %. ft is
   matched by the scaling ft ~ sigma_t to the fit's 0.5 %; GF follows l_t through
   Brent's method, but on a specimen 3.5 aggregates across GF(l_t) jumps by 10-40 %
-  where the crack pattern changes (a late-breaking ligament: measured 75.4 and
-  88.7 J/m^2 at l_t = 0.1655 and 0.1669 m), and the root can sit on such a jump; the
-  fit returns the test with ft matched and GF closest (measured here: ft -0.1 %,
-  GF -5.4 %).
+  where the crack pattern changes (a late-breaking ligament: measured 76.4 and
+  87.5 J/m^2 at l_t = 0.16591 and 0.16643 m), and the root can sit on such a jump; the
+  fit returns the test with ft matched and GF closest (measured here: 10 tests,
+  ft -0.12 %, GF -4.5 %; docs/calibration.md).
 * The written case reproduces the fit: the same virtual test re-run with the
   sigma_t, l_t read back from the edited case gives the fit's own ft and GF
   (rtol 1e-9: the explicit run is deterministic), so the fitted values, not a guess,

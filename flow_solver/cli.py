@@ -56,6 +56,7 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
         _log.info(f"[flow] {mesh.flow.n_nodes} flow nodes, {mesh.flow.n_elements} elements, "
                   f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
                   f"variant {solver.cfg.variant}; output {out_dir}")
+        del mesh  # the solver holds its geometry; the LDPM facets are not needed here
         if coupled:
             summary = run_coupled(solver, schedule, Path(coupled), "flow",
                                       resume_from=resume_from)

@@ -62,6 +62,7 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
     out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"
     solver = MechSolver(case, mesh, out_dir, schedule=schedule,
                         progress=Progress("mech", t_end=schedule.t_sim))
+    del mesh  # the solver keeps what it needs (StepMesh after initialize)
     _log.info(f"[mech] dt = {solver.dt:.4g} s (stable limit {solver.dt_stable:.4g} s, "
               f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
               f"; results in {out_dir}/mech.h5")

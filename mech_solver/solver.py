@@ -88,6 +88,35 @@ class StableStep:
         return check_time_step(case, self.settings, self.dt_stable)
 
 
+class StepMesh:
+    """What :class:`MechSolver` keeps of the mesh once the writer has its geometry.
+
+    The facet arrays the loop needs are packed in :class:`FacetSystem` (frames, areas,
+    lengths: ``geom``), so after ``initialize`` the mesh's own facet arrays (vertices,
+    centroids, frames: about 230 B per facet) and the flow lattice (about 40 B per
+    facet) are only the reader's copy; dropping them is what
+    ``benchmarks/memory_budget.py`` measures. Kept: the particles and tets (shared with
+    the loop), the node sets, the counts and the fingerprint.
+    """
+
+    class _Counts:
+        def __init__(self, n: int, n_nodes: int = 0, n_elements: int = 0):
+            self.n, self.n_nodes, self.n_elements = n, n_nodes, n_elements
+
+    def __init__(self, mesh):
+        self.particles = mesh.particles
+        self.tets = mesh.tets
+        self.facets = self._Counts(mesh.facets.n)
+        self.flow = self._Counts(0, mesh.flow.n_nodes, mesh.flow.n_elements)
+        self.node_sets = mesh.node_sets
+        self.fingerprint = mesh.fingerprint
+        self.counts = mesh.counts
+
+    @classmethod
+    def of(cls, mesh) -> StepMesh:
+        return mesh if isinstance(mesh, cls) else cls(mesh)
+
+
 class InstabilityError(RuntimeError):
     """The explicit integration blew up (non-finite or exploding kinetic energy)."""
 
@@ -183,6 +212,7 @@ class MechSolver:
                                      self.settings.bcs], facets=self.settings.output.facets,
                                      xdmf=self.settings.output.xdmf)
         sch = self.schedule
+        self.mesh = StepMesh.of(self.mesh)  # the writer has the geometry: keep what a step needs
         return {
             "role": self.role,
             "mesh_fingerprint": self.mesh.fingerprint,

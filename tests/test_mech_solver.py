@@ -204,3 +204,25 @@ def test_scatter_schemes_agree_through_the_step_driver(mesh):
     assert np.abs(a - b).max() <= 1e-9 * np.abs(a).max()
     assert runs[1].state.energies.external == pytest.approx(runs[0].state.energies.external,
                                                             rel=1e-9)
+
+
+def test_initialized_solver_releases_the_mesh_facet_arrays(tmp_path):
+    """Once the writer has the geometry, the solver holds none of the mesh's own facet
+    or flow arrays (their data is packed in FacetSystem): dropped by the CLI's ``del
+    mesh``, they are freed (benchmarks/memory_budget.py: 550 -> 286 B per facet)."""
+    import gc
+    import weakref
+
+    mesh = build_mesh(Case.from_text(MESH))  # its own: the module's fixture stays referenced
+    solver = MechSolver(_case(COMPRESSION), mesh, tmp_path)
+    refs = [weakref.ref(a) for a in (mesh.facets.vertices, mesh.facets.centroid,
+                                     mesh.facets.normal, mesh.flow.face_area)]
+    n_facets, fp = mesh.facets.n, mesh.fingerprint
+    del mesh
+    info = solver.initialize()
+    gc.collect()
+    assert [r() is None for r in refs] == [True] * 4
+    assert info["counts"]["facets"] == n_facets and info["mesh_fingerprint"] == fp
+    solver.advance_to(5 * solver.dt)
+    solver.write_output()
+    solver.finalize()

@@ -56,7 +56,8 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
     else:
         from mesh_gen.cache import mesh_for_case
 
-        mesh, mesh_path = mesh_for_case(case)
+        mesh, cached = mesh_for_case(case)
+        mesh_path = str(cached)
     _log.info(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
               f"{mesh.facets.n} facets ({time.monotonic() - t0:.1f} s)")
     out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"

@@ -169,7 +169,7 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
     seed = sec.get_int("seed", min=0, max=2**63 - 1)
     if geometry == "prism":
         size = sec.get_list("size", length=3)
-        dims = []
+        lengths: list[float] = []
         for i, v in enumerate(size):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0:
                 raise sec.error("size", f"entry {i} must be a positive number in m, got {v!r}")
@@ -177,8 +177,8 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
                 raise sec.error("size", f"{v:g} m is outside the plausible range "
                                 f"{LENGTH_TYPICAL[0]:g}..{LENGTH_TYPICAL[1]:g} m; case files are "
                                 "SI (m): check the unit scale (mm vs m)")
-            dims.append(float(v))
-        dims = tuple(dims)
+            lengths.append(float(v))
+        dims: tuple[float, ...] = tuple(lengths)
         smallest = min(dims)
     elif geometry == "hollow_cylinder":
         ri = sec.get_float("inner_radius", min_exclusive=0.0, typical=LENGTH_TYPICAL, unit="m")

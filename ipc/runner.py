@@ -411,7 +411,7 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
         _log.info(f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
                   f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}")
         _setup_stabilization(solver, schedule, mine, theirs, role)
-        scheme = make_scheme(solver, schedule, sync, _log)
+        scheme = make_scheme(solver, schedule, sync, _log.warning)
         n = schedule.n_steps
         # ---- the participant loop (preCICE adapter shape), the same for every scheme
         if restart.resuming:

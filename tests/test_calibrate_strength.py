@@ -35,6 +35,9 @@ from coupler_cli.calibrate.tension import Specimen, tension_test
 from mech_solver.law import MaterialParams
 from mldpm_case import from_text
 
+#: long runs (seconds to minutes each here): outside the fast tier, pytest -m "not slow"
+pytestmark = pytest.mark.slow
+
 CASE = """
 [mesh]
 geometry = "prism"

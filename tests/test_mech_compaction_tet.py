@@ -103,6 +103,7 @@ def test_the_boundary_is_below_the_elastic_slope():
     assert slope.max() < 0.5 * MAT.E0
 
 
+@pytest.mark.slow
 def test_kinematics_of_the_path(tet):
     """e_N = e on all 12 facets, e_M = e_L = 0; (V - V0)/V0 = (1 + e)^3 - 1; tr H = 3 e."""
     e = E_FINAL

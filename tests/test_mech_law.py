@@ -101,6 +101,7 @@ def test_elastic_below_strength_follows_eq2():
     assert_allclose(d, 0.0, atol=1e-18)
 
 
+@pytest.mark.slow
 def test_elastic_only_is_linear_far_beyond_strength():
     P = replace(BASE, elastic_only=True)
     rng = np.random.default_rng(1)

@@ -20,6 +20,7 @@ error on rank 0 aborts the job after ``run_coupled`` has sent that message.
 from __future__ import annotations
 
 import logging
+import signal
 import time
 
 #: seconds a failed follower waits for rank 0 to report the error before aborting
@@ -84,6 +85,11 @@ def run_coupled_ranks(solver, schedule, fifo_dir, comm, resume_from: int | None 
     from ipc.runner import run_coupled
 
     if comm.Get_rank() != 0:
+        if schedule.checkpoint_every:
+            # mpiexec forwards mldpm-run's SIGTERM to every rank: rank 0 ends the window,
+            # checkpoints it (ipc.runner's deferred stop) and then ends the job, so the
+            # other ranks must not die first (the checkpoint's gather needs them)
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         follow(solver, comm)
         return None
     leader = Leader(solver, comm)

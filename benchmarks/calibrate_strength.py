@@ -41,8 +41,11 @@ from mldpm_case import from_text  # noqa: E402
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("case", nargs="?", default=str(Path(__file__).resolve().parent.parent
-                                                   / "cases" / "terzaghi_mode1.toml"))
+    ap.add_argument(
+        "case",
+        nargs="?",
+        default=str(Path(__file__).resolve().parent.parent / "cases" / "terzaghi_mode1.toml"),
+    )
     ap.add_argument("--E", default="30e9")
     ap.add_argument("--nu", default="0.18")
     ap.add_argument("--ft", default="3e6")
@@ -59,10 +62,29 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out, js = Path(tmp) / "fitted.toml", Path(tmp) / "fit.json"
         t0 = time.perf_counter()
-        res = CliRunner().invoke(calibrate, ["fit", a.case, "--E", a.E, "--nu", a.nu, "--ft",
-                                             a.ft, "--GF", a.GF, "--r-st", a.r_st,
-                                             "--check-seeds", a.check_seeds, "-o", str(out),
-                                             "--json", str(js)])
+        res = CliRunner().invoke(
+            calibrate,
+            [
+                "fit",
+                a.case,
+                "--E",
+                a.E,
+                "--nu",
+                a.nu,
+                "--ft",
+                a.ft,
+                "--GF",
+                a.GF,
+                "--r-st",
+                a.r_st,
+                "--check-seeds",
+                a.check_seeds,
+                "-o",
+                str(out),
+                "--json",
+                str(js),
+            ],
+        )
         wall = time.perf_counter() - t0
         print(res.output)
         if res.exit_code != 0:
@@ -78,17 +100,48 @@ def main() -> None:
     rates = []
     for transits in (20.0, 40.0, 80.0):
         r = tension_test(spec, mat, transits=transits)
-        rates.append({"transits": transits, "ft": r.ft, "GF": r.GF,
-                      "kinetic_ratio": r.kinetic_ratio, "dynamic_ratio": r.dynamic_ratio,
-                      "steps": r.steps, "seconds": r.seconds})
-        print(f"transits {transits:4g}: ft = {r.ft:.5g} Pa, GF = {r.GF:.4g} J/m^2, kinetic/work "
-              f"at peak {r.kinetic_ratio:.2e}, (top - bottom)/bottom {r.dynamic_ratio:+.4f}, "
-              f"{r.steps} steps, {r.seconds:.1f} s")
-    print(json.dumps({"case": a.case, "wall": wall, "fit": data["fit"]["seconds"],
-                      "strength": {k: s[k] for k in ("sigma_t", "l_t", "ft", "GF", "residual",
-                                                     "seconds", "test_seconds", "checks",
-                                                     "kinetic_ratio", "dynamic_ratio")},
-                      "tests": len(s["evaluations"]), "rates": rates}))
+        rates.append(
+            {
+                "transits": transits,
+                "ft": r.ft,
+                "GF": r.GF,
+                "kinetic_ratio": r.kinetic_ratio,
+                "dynamic_ratio": r.dynamic_ratio,
+                "steps": r.steps,
+                "seconds": r.seconds,
+            }
+        )
+        print(
+            f"transits {transits:4g}: ft = {r.ft:.5g} Pa, GF = {r.GF:.4g} J/m^2, kinetic/work "
+            f"at peak {r.kinetic_ratio:.2e}, (top - bottom)/bottom {r.dynamic_ratio:+.4f}, "
+            f"{r.steps} steps, {r.seconds:.1f} s"
+        )
+    print(
+        json.dumps(
+            {
+                "case": a.case,
+                "wall": wall,
+                "fit": data["fit"]["seconds"],
+                "strength": {
+                    k: s[k]
+                    for k in (
+                        "sigma_t",
+                        "l_t",
+                        "ft",
+                        "GF",
+                        "residual",
+                        "seconds",
+                        "test_seconds",
+                        "checks",
+                        "kinetic_ratio",
+                        "dynamic_ratio",
+                    )
+                },
+                "tests": len(s["evaluations"]),
+                "rates": rates,
+            }
+        )
+    )
 
 
 def one_test(path: str, seed: int | None, transits: float) -> None:
@@ -100,11 +153,28 @@ def one_test(path: str, seed: int | None, transits: float) -> None:
     seed = cfg.mesh.seed if seed is None else seed
     mat = replace(cfg.mech.material, elastic_only=False)
     r = tension_test(specimen_of(cfg.mesh, seed), mat, transits=transits)
-    print(json.dumps({"case": path, "seed": seed, "transits": transits, "sigma_t": mat.sigma_t,
-                      "l_t": mat.l_t, "E0": mat.E0, "alpha": mat.alpha, "ft": r.ft, "GF": r.GF,
-                      "kinetic_ratio": r.kinetic_ratio, "dynamic_ratio": r.dynamic_ratio,
-                      "residual_force": r.residual_force, "steps": r.steps,
-                      "particles": r.particles, "facets": r.facets, "seconds": r.seconds}))
+    print(
+        json.dumps(
+            {
+                "case": path,
+                "seed": seed,
+                "transits": transits,
+                "sigma_t": mat.sigma_t,
+                "l_t": mat.l_t,
+                "E0": mat.E0,
+                "alpha": mat.alpha,
+                "ft": r.ft,
+                "GF": r.GF,
+                "kinetic_ratio": r.kinetic_ratio,
+                "dynamic_ratio": r.dynamic_ratio,
+                "residual_force": r.residual_force,
+                "steps": r.steps,
+                "particles": r.particles,
+                "facets": r.facets,
+                "seconds": r.seconds,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

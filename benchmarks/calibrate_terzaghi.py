@@ -69,8 +69,12 @@ def main() -> None:
         meshes[seed] = (mesh, lat)
         print(f"seed {seed}: mesh {t_mesh:.1f} s, measure {t_measure:.2f} s")
         print(format_table(m, mesh), flush=True)
-        out["seeds"][seed] = {"measure_s": t_measure, "particles": mesh.particles.n,
-                              "facets": mesh.facets.n, **m.as_dict()}
+        out["seeds"][seed] = {
+            "measure_s": t_measure,
+            "particles": mesh.particles.n,
+            "facets": mesh.facets.n,
+            **m.as_dict(),
+        }
     aff = affine_constants(mat.E0, mat.alpha)
     E_t = a.E if a.E is not None else aff.E
     nu_t = a.nu if a.nu is not None else aff.nu
@@ -78,19 +82,30 @@ def main() -> None:
     t0 = time.perf_counter()
     r = fit_elastic(mesh, E_t, nu_t, lat=lat, progress=print)
     t_fit = time.perf_counter() - t0
-    print(f"fit on seed {seeds[0]} to E = {E_t:.6g} Pa, nu = {nu_t:.5f}: E0 = {r.E0:.6g} Pa "
-          f"({r.E0 / mat.E0:.4f} x the case's), alpha = {r.alpha:.5f}; "
-          f"{len(r.evaluations)} evaluations, {t_fit:.2f} s")
+    print(
+        f"fit on seed {seeds[0]} to E = {E_t:.6g} Pa, nu = {nu_t:.5f}: E0 = {r.E0:.6g} Pa "
+        f"({r.E0 / mat.E0:.4f} x the case's), alpha = {r.alpha:.5f}; "
+        f"{len(r.evaluations)} evaluations, {t_fit:.2f} s"
+    )
     checks = {}
     for seed in seeds:
         mesh, lat = meshes[seed]
         c = measure(mesh, r.E0, r.alpha, 0.0, lat=lat, biot=False, oedometer=False).measured
         checks[seed] = {"E_rel": c.E / E_t - 1.0, "nu_rel": c.nu / nu_t - 1.0}
-        print(f"  seed {seed}: E {100 * checks[seed]['E_rel']:+.2f} %, "
-              f"nu {100 * checks[seed]['nu_rel']:+.2f} %")
-    out["fit"] = {"seed": seeds[0], "E_target": E_t, "nu_target": nu_t, "E0": r.E0,
-                  "alpha": r.alpha, "evaluations": len(r.evaluations), "seconds": t_fit,
-                  "checks": checks}
+        print(
+            f"  seed {seed}: E {100 * checks[seed]['E_rel']:+.2f} %, "
+            f"nu {100 * checks[seed]['nu_rel']:+.2f} %"
+        )
+    out["fit"] = {
+        "seed": seeds[0],
+        "E_target": E_t,
+        "nu_target": nu_t,
+        "E0": r.E0,
+        "alpha": r.alpha,
+        "evaluations": len(r.evaluations),
+        "seconds": t_fit,
+        "checks": checks,
+    }
     print(json.dumps(out))
 
 

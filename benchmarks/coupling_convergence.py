@@ -50,32 +50,46 @@ SCHEMES = {
 
 def scale_key(text: str, key: str, factor: float) -> str:
     """Multiply every ``key = <number>`` line of a case text by ``factor``."""
+
     def repl(m):
         return f"{m.group(1)}{float(m.group(2)) * factor:.6g}"
+
     out, n = re.subn(rf"(?m)^({re.escape(key)}\s*=\s*)([0-9.eE+-]+)", repl, text)
     if not n:
         raise SystemExit(f"--scale: no line '{key} = <number>' in the case")
     return out
 
 
-def case_text(mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
-              extra: str = "", scale: dict | None = None) -> str:
+def case_text(
+    mode: int,
+    mesh: str,
+    scheme: str,
+    n_sync: int,
+    damping: float,
+    extra: str = "",
+    scale: dict | None = None,
+) -> str:
     text = (REPO / "cases" / f"terzaghi_mode{mode}.toml").read_text()
     if "[sweep]" in text:
         text = text[: text.index("[sweep]")]
     if mesh == "ci":
-        text = text.replace("d_min = 0.010", "d_min = 0.020").replace("d_max = 0.020",
-                                                                        "d_max = 0.040")
+        text = text.replace("d_min = 0.010", "d_min = 0.020").replace(
+            "d_max = 0.020", "d_max = 0.040"
+        )
     # drop the case's own coupling order / stabilization / iteration keys
-    text = re.sub(r'(?m)^(scheme|stabilization|acceleration|tol|max_iterations|relaxation'
-                  r'|reuse|on_max_iterations|n_sync)\s*=.*$\n', "", text)
-    text = text.replace("[coupling]\n", f"[coupling]\n{SCHEMES[scheme]}\nn_sync = {n_sync}\n"
-                        f"{extra}", 1)
+    text = re.sub(
+        r"(?m)^(scheme|stabilization|acceleration|tol|max_iterations|relaxation"
+        r"|reuse|on_max_iterations|n_sync)\s*=.*$\n",
+        "",
+        text,
+    )
+    text = text.replace(
+        "[coupling]\n", f"[coupling]\n{SCHEMES[scheme]}\nn_sync = {n_sync}\n{extra}", 1
+    )
     c = float(re.search(r"(?m)^mass_damping\s*=\s*([0-9.eE+-]+)", text).group(1))
     text = re.sub(r"(?m)^mass_damping\s*=.*$", f"mass_damping = {c * damping:.6g}", text)
     for key, factor in (scale or {}).items():
-        text = scale_mech_time(text, factor) if key == "mech_time" else \
-            scale_key(text, key, factor)
+        text = scale_mech_time(text, factor) if key == "mech_time" else scale_key(text, key, factor)
     return text
 
 
@@ -91,14 +105,24 @@ def scale_mech_time(text: str, factor: float) -> str:
     def repl(m):
         vals = [float(v) * factor for v in m.group(2).split(",")]
         return m.group(1) + ", ".join(f"{v:.9g}" for v in vals) + "]"
+
     text, n = re.subn(r"(?m)^(output_times\s*=\s*\[)([^\]]*)\]", repl, text)
     if not n:
         raise SystemExit("--scale mech_time: no 'output_times = [...]' line in the case")
     return text
 
 
-def run_one(tmp: Path, mode: int, mesh: str, scheme: str, n_sync: int, damping: float,
-            extra: str = "", timeout: float = 3600, scale: dict | None = None) -> dict:
+def run_one(
+    tmp: Path,
+    mode: int,
+    mesh: str,
+    scheme: str,
+    n_sync: int,
+    damping: float,
+    extra: str = "",
+    timeout: float = 3600,
+    scale: dict | None = None,
+) -> dict:
     tag = "".join(f"-{k}x{v:g}" for k, v in (scale or {}).items())
     name = f"m{mode}-{mesh}-{scheme}-n{n_sync}-d{damping:g}{tag}"
     case = tmp / f"{name}.toml"
@@ -107,11 +131,25 @@ def run_one(tmp: Path, mode: int, mesh: str, scheme: str, n_sync: int, damping: 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     env.setdefault("MLDPM_CACHE", str(tmp / "cache"))
     t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                          cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     wall = time.monotonic() - t0
-    row = {"mode": mode, "mesh": mesh, "scheme": scheme, "n_sync": n_sync, "damping": damping,
-           "exit_code": proc.returncode, "wall": wall, "dir": str(out)}
+    row = {
+        "mode": mode,
+        "mesh": mesh,
+        "scheme": scheme,
+        "n_sync": n_sync,
+        "damping": damping,
+        "exit_code": proc.returncode,
+        "wall": wall,
+        "dir": str(out),
+    }
     err_file = out / "errors.json"
     if proc.returncode == 0 and err_file.exists():
         err = json.loads(err_file.read_text())
@@ -135,10 +173,15 @@ def main(argv=None) -> int:
     ap.add_argument("--damping", default="1")
     ap.add_argument("--json")
     ap.add_argument("--keep", help="run in this folder and keep the results")
-    ap.add_argument("--scale", action="append", default=[], metavar="KEY=F1,F2",
-                    help="multiply the case's KEY by each factor (e.g. M_b=1,4,16: the "
-                         "coupling gain b^2 M_b / H grows with M_b); one row per factor; "
-                         "mech_time=F: F x more mechanical time for the same physical run")
+    ap.add_argument(
+        "--scale",
+        action="append",
+        default=[],
+        metavar="KEY=F1,F2",
+        help="multiply the case's KEY by each factor (e.g. M_b=1,4,16: the "
+        "coupling gain b^2 M_b / H grows with M_b); one row per factor; "
+        "mech_time=F: F x more mechanical time for the same physical run",
+    )
     a = ap.parse_args(argv)
     scales = [{}]
     for item in a.scale:
@@ -148,8 +191,11 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(a.keep or td)
         tmp.mkdir(parents=True, exist_ok=True)
-        print(f"{'scheme':18s} {'n_sync':>6s} {'damp':>5s} {'p_err':>8s} {'u_err':>8s} "
-              f"{'it/win':>6s} {'wall':>7s}  status", flush=True)
+        print(
+            f"{'scheme':18s} {'n_sync':>6s} {'damp':>5s} {'p_err':>8s} {'u_err':>8s} "
+            f"{'it/win':>6s} {'wall':>7s}  status",
+            flush=True,
+        )
         for scheme, sc in ((x, y) for x in a.schemes.split(",") for y in scales):
             for d in (float(x) for x in a.damping.split(",")):
                 for n in (int(x) for x in a.n_sync.split(",")):
@@ -159,9 +205,12 @@ def main(argv=None) -> int:
                     it = r.get("coupling", {}).get("iterations_mean", float("nan"))
                     status = "ok" if "p_err" in r else f"FAILED ({r['exit_code']})"
                     tag = " ".join(f"{k}x{v:g}" for k, v in sc.items())
-                    print(f"{scheme:18s} {n:6d} {d:5g} {r.get('p_err', float('nan')):8.4f} "
-                          f"{r.get('u_err', float('nan')):8.4f} {it:6.2f} {r['wall']:7.1f}  "
-                          f"{status} {tag}", flush=True)
+                    print(
+                        f"{scheme:18s} {n:6d} {d:5g} {r.get('p_err', float('nan')):8.4f} "
+                        f"{r.get('u_err', float('nan')):8.4f} {it:6.2f} {r['wall']:7.1f}  "
+                        f"{status} {tag}",
+                        flush=True,
+                    )
         damping_table(rows)
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
@@ -181,21 +230,30 @@ def damping_table(rows: list[dict]) -> None:
         if len(by_d) < 2 or 1.0 not in by_d:
             continue
         ref = read_profiles(Path(by_d[1.0]["dir"]) / "profiles.csv")
-        norm = json.loads((Path(by_d[1.0]["dir"]) / "errors.json").read_text()).get("pressure_norm_Pa")
+        norm = json.loads((Path(by_d[1.0]["dir"]) / "errors.json").read_text()).get(
+            "pressure_norm_Pa"
+        )
         norm = norm or float(np.max(np.abs(ref["pressure_Pa"])))
         last = ref["time_s"] == ref["time_s"].max()
         top = last & (ref["coordinate_m"] == ref["coordinate_m"][last].min())
-        print(f"damping independence, mode {key[0]}, {key[1]}, n_sync {key[2]} "
-              f"(against damping x1; pressure / {norm:.4g} Pa, final top displacement):")
+        print(
+            f"damping independence, mode {key[0]}, {key[1]}, n_sync {key[2]} "
+            f"(against damping x1; pressure / {norm:.4g} Pa, final top displacement):"
+        )
         for d, r in sorted(by_d.items()):
             got = read_profiles(Path(r["dir"]) / "profiles.csv")
             diff = np.abs(got["pressure_Pa"] - ref["pressure_Pa"]) / norm
             per_t = [float(diff[ref["time_s"] == t].max()) for t in np.unique(ref["time_s"])]
-            du = float(abs(got["displacement_m"][top][0] - ref["displacement_m"][top][0])
-                       / abs(ref["displacement_m"][top][0]))
-            print(f"  x{d:<5g} max |dp| = {100 * max(per_t):6.3f} % (per output time: "
-                  + ", ".join(f"{100 * x:.2f}" for x in per_t)
-                  + f"), final settlement change {100 * du:6.3f} %", flush=True)
+            du = float(
+                abs(got["displacement_m"][top][0] - ref["displacement_m"][top][0])
+                / abs(ref["displacement_m"][top][0])
+            )
+            print(
+                f"  x{d:<5g} max |dp| = {100 * max(per_t):6.3f} % (per output time: "
+                + ", ".join(f"{100 * x:.2f}" for x in per_t)
+                + f"), final settlement change {100 * du:6.3f} %",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -63,11 +63,17 @@ SCHEMES = {
     "jacobi-fs": {"scheme": "jacobi", "stabilization": "fixed-stress"},
     "gs-fs": {"scheme": "gauss-seidel", "stabilization": "fixed-stress"},
     "implicit": {"scheme": "implicit", "acceleration": "iqn-ils"},
-    "implicit-fs": {"scheme": "implicit", "acceleration": "iqn-ils",
-                    "stabilization": "fixed-stress"},
+    "implicit-fs": {
+        "scheme": "implicit",
+        "acceleration": "iqn-ils",
+        "stabilization": "fixed-stress",
+    },
     "implicit-aitken": {"scheme": "implicit", "acceleration": "aitken"},
-    "implicit-aitken-fs": {"scheme": "implicit", "acceleration": "aitken",
-                           "stabilization": "fixed-stress"},
+    "implicit-aitken-fs": {
+        "scheme": "implicit",
+        "acceleration": "aitken",
+        "stabilization": "fixed-stress",
+    },
     "implicit-constant": {"scheme": "implicit", "acceleration": "constant"},
     # cylinder: the shipped steady timing (k_time = 1e11, Jacobi) on the same mesh, the
     # reference the steady targets of docs/verification/cylinder.md were measured with
@@ -80,16 +86,21 @@ def variant(name: str, **values) -> dict:
     """The data of the ``[sweep]`` variant of ``cases/<name>.toml`` with these values
     (floats compared to 1e-9)."""
     for vals, vcase in sweep_variants(Case.load(REPO / "cases" / f"{name}.toml")):
-        if all(math.isclose(vals[k], v, rel_tol=1e-9, abs_tol=1e-12) if isinstance(v, float)
-               else vals[k] == v for k, v in values.items()):
+        if all(
+            math.isclose(vals[k], v, rel_tol=1e-9, abs_tol=1e-12)
+            if isinstance(v, float)
+            else vals[k] == v
+            for k, v in values.items()
+        ):
             return vcase.data
     raise SystemExit(f"{name}: no [sweep] variant with {values}")
 
 
 def constants(data: dict) -> an.PoroelasticConstants:
     m, f = data["mech"]["material"], data["flow"]["material"]
-    return an.PoroelasticConstants.from_ldpm(m["E0"], m["alpha"], data["biot"]["b"], f["M_b"],
-                                             f["kappa_0"], f["mu_f"])
+    return an.PoroelasticConstants.from_ldpm(
+        m["E0"], m["alpha"], data["biot"]["b"], f["M_b"], f["kappa_0"], f["mu_f"]
+    )
 
 
 def consolidation_time(data: dict) -> tuple[float, float]:
@@ -114,17 +125,23 @@ def _bore(data: dict) -> tuple[dict, dict]:
 
 def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
     """The transient b = 1, nu = 0.2 cylinder; (case data, timing info)."""
-    data = variant("hollow_cylinder", **{"biot.b": 1.0,
-                                         "mech.material.alpha": an.alpha_from_poisson(0.2),
-                                         "mesh.seed": a.seed})
+    data = variant(
+        "hollow_cylinder",
+        **{"biot.b": 1.0, "mech.material.alpha": an.alpha_from_poisson(0.2), "mesh.seed": a.seed},
+    )
     if MESHES[a.mesh]:
         data["mesh"]["aggregates"].update(d_min=MESHES[a.mesh][0], d_max=MESHES[a.mesh][1])
     c, t_c = consolidation_time(data)
     if scheme == "steady":
         data["case"]["name"] = "cyl_strong_steady"
         cp = data["coupling"]
-        return data, {"c_m2_s": c, "t_c_s": t_c, "k_time": cp["k_time"], "t_sim": cp["t_sim"],
-                      "window_over_t_c": cp["t_sim"] / cp["n_sync"] * cp["k_time"] / t_c}
+        return data, {
+            "c_m2_s": c,
+            "t_c_s": t_c,
+            "k_time": cp["k_time"],
+            "t_sim": cp["t_sim"],
+            "window_over_t_c": cp["t_sim"] / cp["n_sync"] * cp["k_time"] / t_c,
+        }
     lo, hi = a.span
     k_time = hi * t_c / a.t_sim
     out_flow = np.geomspace(lo, hi, a.n_output) * t_c
@@ -139,16 +156,26 @@ def cylinder_case(a, scheme: str) -> tuple[dict, dict]:
     cp = data["coupling"]
     cp.pop("n_sync", None)
     cp.pop("n_output", None)
-    cp.update(t_sim=a.t_sim, k_time=k_time, sync_times=[float(t) for t in sync],
-              output_times=[float(t) for t in out_mech])
+    cp.update(
+        t_sim=a.t_sim,
+        k_time=k_time,
+        sync_times=[float(t) for t in sync],
+        output_times=[float(t) for t in out_mech],
+    )
     _set_scheme(data, scheme, a.extra)
     data["case"]["name"] = f"cyl_strong_{scheme}"
-    info = {"c_m2_s": c, "t_c_s": t_c, "k_time": k_time, "t_sim": a.t_sim,
-            "output_flow_times_over_t_c": (out_mech * k_time / t_c).tolist(),
-            "rise_over_t_c": a.rise * k_time / t_c,
-            "coupling_gain_b2Mb_over_H": constants(data).b ** 2 * constants(data).M_b
-            / constants(data).oedometric_modulus,
-            "window_over_t_c": a.t_sim / a.n_sync * k_time / t_c}
+    info = {
+        "c_m2_s": c,
+        "t_c_s": t_c,
+        "k_time": k_time,
+        "t_sim": a.t_sim,
+        "output_flow_times_over_t_c": (out_mech * k_time / t_c).tolist(),
+        "rise_over_t_c": a.rise * k_time / t_c,
+        "coupling_gain_b2Mb_over_H": constants(data).b ** 2
+        * constants(data).M_b
+        / constants(data).oedometric_modulus,
+        "window_over_t_c": a.t_sim / a.n_sync * k_time / t_c,
+    }
     return data, info
 
 
@@ -160,16 +187,25 @@ def hydrofrac_case(a, scheme: str) -> tuple[dict, dict]:
     ld, bc = _bore(data)
     f = a.p_end / ld["value"]
     cp = data["coupling"]
-    cp.update(t_sim=cp["t_sim"] * f, n_sync=round(cp["n_sync"] * f * a.sync_factor),
-              n_output=round(cp["n_output"] * f))
+    cp.update(
+        t_sim=cp["t_sim"] * f,
+        n_sync=round(cp["n_sync"] * f * a.sync_factor),
+        n_output=round(cp["n_output"] * f),
+    )
     ld.update(value=a.p_end, rise_time=ld["rise_time"] * f)
     bc.update(value=a.p_end, rise_time=bc["rise_time"] * f)
     if data["case"]["mode"] == "two-way":
         _set_scheme(data, scheme, a.extra)
     data["case"]["name"] = f"hf_strong_{scheme}"
     c, t_c = consolidation_time(data)
-    info = {"c_m2_s": c, "t_c_s": t_c, "k_time": cp["k_time"], "t_sim": cp["t_sim"],
-            "run_over_t_c": cp["t_sim"] * cp["k_time"] / t_c, "n_sync": cp["n_sync"]}
+    info = {
+        "c_m2_s": c,
+        "t_c_s": t_c,
+        "k_time": cp["k_time"],
+        "t_sim": cp["t_sim"],
+        "run_over_t_c": cp["t_sim"] * cp["k_time"] / t_c,
+        "n_sync": cp["n_sync"],
+    }
     return data, info
 
 
@@ -191,10 +227,24 @@ def run_one(tmp: Path, a, scheme: str) -> dict:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
     env.setdefault("MLDPM_CACHE", str(tmp / "cache"))
     t0 = time.monotonic()
-    proc = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                          cwd=REPO, env=env, capture_output=True, text=True, timeout=a.timeout)
-    row = {"benchmark": a.benchmark, "scheme": scheme, "mesh": a.mesh, "seed": a.seed,
-           "exit_code": proc.returncode, "wall": time.monotonic() - t0, "dir": str(out), **info}
+    proc = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=a.timeout,
+    )
+    row = {
+        "benchmark": a.benchmark,
+        "scheme": scheme,
+        "mesh": a.mesh,
+        "seed": a.seed,
+        "exit_code": proc.returncode,
+        "wall": time.monotonic() - t0,
+        "dir": str(out),
+        **info,
+    }
     summ = out / "summary.json"
     if summ.exists():
         s = json.loads(summ.read_text())
@@ -238,14 +288,16 @@ def _fmt(x, f="{:.4f}"):
 
 def print_row(r: dict) -> None:
     cp = r.get("coupling", {})
-    it = (f"{cp['iterations_mean']:.2f}/{cp['iterations_max']}" if cp.get("iterations_mean")
-          else "-")
+    it = f"{cp['iterations_mean']:.2f}/{cp['iterations_max']}" if cp.get("iterations_mean") else "-"
     lo, hi = r.get("p_min_over_bore"), r.get("p_max_over_bore")
     if r["benchmark"] == "cylinder":
         rng = f"{100 * min(lo):+.2f}..{100 * max(hi):.2f}" if lo else "-"
-        print(f"{r['scheme']:18s} {r.get('status', '?'):8s} {r.get('outputs', 0):3d} {rng:>18s} "
-              f"{_fmt(r.get('p_err'), '{:.2%}'):>7s} {_fmt(r.get('u_inner_half'), '{:.2%}'):>7s} "
-              f"{_fmt(r.get('u_wall'), '{:.2%}'):>7s} {it:>9s} {r['wall']:7.1f}", flush=True)
+        print(
+            f"{r['scheme']:18s} {r.get('status', '?'):8s} {r.get('outputs', 0):3d} {rng:>18s} "
+            f"{_fmt(r.get('p_err'), '{:.2%}'):>7s} {_fmt(r.get('u_inner_half'), '{:.2%}'):>7s} "
+            f"{_fmt(r.get('u_wall'), '{:.2%}'):>7s} {it:>9s} {r['wall']:7.1f}",
+            flush=True,
+        )
     else:
         pk = r.get("peak") or {}
         pf = pk.get("pressure_Pa")
@@ -253,14 +305,19 @@ def print_row(r: dict) -> None:
         before = pb < pf - 1.0 if pf is not None else np.ones(pb.size, bool)
         before &= pb > 0
         lo, hi = np.asarray(lo or []), np.asarray(hi or [])
-        b = (f"{100 * lo[before].min():+.2f}..{100 * hi[before].max():.2f}"
-             if before.any() else "-")
+        b = f"{100 * lo[before].min():+.2f}..{100 * hi[before].max():.2f}" if before.any() else "-"
         after = ~before & (pb > 0)
-        af = (f"{100 * lo[after].min():+.1f}..{100 * hi[after].max():.1f}"
-              if after.any() and lo.size else "-")
-        print(f"{r['scheme']:18s} {r.get('status', '?'):8s} {len(pb):3d} {b:>17s} {af:>17s} "
-              f"{_fmt(pf and pf / 1e6, '{:.2f}'):>6s} {str(pk.get('ran_away', '-')):>5s} "
-              f"{it:>9s} {r['wall']:7.1f}", flush=True)
+        af = (
+            f"{100 * lo[after].min():+.1f}..{100 * hi[after].max():.1f}"
+            if after.any() and lo.size
+            else "-"
+        )
+        print(
+            f"{r['scheme']:18s} {r.get('status', '?'):8s} {len(pb):3d} {b:>17s} {af:>17s} "
+            f"{_fmt(pf and pf / 1e6, '{:.2f}'):>6s} {str(pk.get('ran_away', '-')):>5s} "
+            f"{it:>9s} {r['wall']:7.1f}",
+            flush=True,
+        )
 
 
 def options(argv=None) -> argparse.Namespace:
@@ -272,18 +329,30 @@ def options(argv=None) -> argparse.Namespace:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--schemes", default="jacobi,implicit,implicit-fs,implicit-aitken")
     ap.add_argument("--t-sim", type=float, default=4.0e-3, help="cylinder: t_sim [s, mech]")
-    ap.add_argument("--span", type=float, nargs=2, default=(0.1, 10.0),
-                    help="cylinder: first and last output in consolidation times")
+    ap.add_argument(
+        "--span",
+        type=float,
+        nargs=2,
+        default=(0.1, 10.0),
+        help="cylinder: first and last output in consolidation times",
+    )
     ap.add_argument("--n-output", type=int, default=9, help="cylinder: outputs")
     ap.add_argument("--n-sync", type=int, default=40, help="cylinder: equal windows")
-    ap.add_argument("--rise", type=float, default=4.0e-5,
-                    help="cylinder: rise time of the bore loads [s, mech]")
+    ap.add_argument(
+        "--rise", type=float, default=4.0e-5, help="cylinder: rise time of the bore loads [s, mech]"
+    )
     ap.add_argument("--b", type=float, default=1.0, help="hydrofrac: Biot coefficient")
     ap.add_argument("--p-end", type=float, default=12.0e6, help="hydrofrac: last bore pressure")
-    ap.add_argument("--sync-factor", type=float, default=1.0,
-                    help="hydrofrac: multiply the case's n_sync")
-    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="extra [coupling] key (TOML value), e.g. tol=1e-4")
+    ap.add_argument(
+        "--sync-factor", type=float, default=1.0, help="hydrofrac: multiply the case's n_sync"
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra [coupling] key (TOML value), e.g. tol=1e-4",
+    )
     ap.add_argument("--timeout", type=float, default=1800.0)
     ap.add_argument("--keep", help="run in this folder and keep the results")
     ap.add_argument("--per-output", action="store_true", help="print min..max per output")
@@ -304,29 +373,49 @@ def main(argv=None) -> int:
         tmp.mkdir(parents=True, exist_ok=True)
         make = cylinder_case if a.benchmark == "cylinder" else hydrofrac_case
         _, info = make(a, a.schemes.split(",")[0])
-        print(" ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                       for k, v in info.items() if not isinstance(v, list)))
+        print(
+            " ".join(
+                f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                for k, v in info.items()
+                if not isinstance(v, list)
+            )
+        )
         if "output_flow_times_over_t_c" in info:
-            print("outputs / t_c: " + " ".join(f"{x:.3g}" for x in
-                                               info["output_flow_times_over_t_c"]))
+            print(
+                "outputs / t_c: " + " ".join(f"{x:.3g}" for x in info["output_flow_times_over_t_c"])
+            )
         if a.benchmark == "cylinder":
-            print(f"{'scheme':18s} {'status':8s} {'out':>3s} {'p/p_i min..max %':>18s} "
-                  f"{'p err':>7s} {'u inner':>7s} {'u wall':>7s} {'it mean/max':>9s} {'wall':>7s}")
+            print(
+                f"{'scheme':18s} {'status':8s} {'out':>3s} {'p/p_i min..max %':>18s} "
+                f"{'p err':>7s} {'u inner':>7s} {'u wall':>7s} {'it mean/max':>9s} {'wall':>7s}"
+            )
         else:
-            print(f"{'scheme':18s} {'status':8s} {'out':>3s} {'before fail %':>17s} "
-                  f"{'after fail %':>17s} {'p_f':>6s} {'ran':>5s} {'it mean/max':>9s} "
-                  f"{'wall':>7s}")
+            print(
+                f"{'scheme':18s} {'status':8s} {'out':>3s} {'before fail %':>17s} "
+                f"{'after fail %':>17s} {'p_f':>6s} {'ran':>5s} {'it mean/max':>9s} "
+                f"{'wall':>7s}"
+            )
         for scheme in a.schemes.split(","):
             r = run_one(tmp, a, scheme)
             rows.append(r)
             print_row(r)
             if a.per_output and r.get("p_min_over_bore"):
-                print("   per output, p/p_i min..max %: " + ", ".join(
-                    f"{100 * x:+.2f}..{100 * y:.2f}" for x, y in
-                    zip(r["p_min_over_bore"], r["p_max_over_bore"], strict=True)), flush=True)
+                print(
+                    "   per output, p/p_i min..max %: "
+                    + ", ".join(
+                        f"{100 * x:+.2f}..{100 * y:.2f}"
+                        for x, y in zip(r["p_min_over_bore"], r["p_max_over_bore"], strict=True)
+                    ),
+                    flush=True,
+                )
             if r["exit_code"] != 0:
-                print("   " + r.get("error", "") + " | " + r.get("stderr_tail", "")[-600:]
-                      .replace("\n", "\n   "), flush=True)
+                print(
+                    "   "
+                    + r.get("error", "")
+                    + " | "
+                    + r.get("stderr_tail", "")[-600:].replace("\n", "\n   "),
+                    flush=True,
+                )
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     print(json.dumps(rows))

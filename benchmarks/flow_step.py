@@ -127,8 +127,13 @@ def measure(n: int, linear: str, repeat: int, amg_refresh: bool = True) -> dict:
         solver.substep(t["now"])
 
     step()  # compiles, sets the solver up
-    row = {"n_cells": n, "nodes": g.n_nodes, "elements": g.n_elements,
-           "unknowns": model.pattern.n_free, "linear": model.backend}
+    row = {
+        "n_cells": n,
+        "nodes": g.n_nodes,
+        "elements": g.n_elements,
+        "unknowns": model.pattern.n_free,
+        "linear": model.backend,
+    }
     if hasattr(model.linear, "refresh"):
         row["linear"] += "" if amg_refresh else "/build"
     row["step"] = best(step, repeat)
@@ -149,13 +154,21 @@ def measure(n: int, linear: str, repeat: int, amg_refresh: bool = True) -> dict:
     row["step_crack_opens"] = times[0]
     row["step_cracked"] = min(times[1:])
     row["newton_cracked"] = solver.last_newton.iterations
-    row["cracked_setups"] = {k: after[k] - before[k] for k in ("setups", "builds", "refreshes")
-                             if k in after}
+    row["cracked_setups"] = {
+        k: after[k] - before[k] for k in ("setups", "builds", "refreshes") if k in after
+    }
     row["cracks"] = best(lambda: model.cracks(inputs_at(0)[0]), repeat)
     # a representative Newton system: the first one of a step from the current state
     p_old = solver.p.copy()
-    stepin = StepInputs(p_old=p_old, ev_old=solver.ev, ev_new=solver.ev, vc_old=solver.vc,
-                        vc_new=solver.vc, crack_cond=solver.kc, dt=DT)
+    stepin = StepInputs(
+        p_old=p_old,
+        ev_old=solver.ev,
+        ev_new=solver.ev,
+        vc_old=solver.vc,
+        vc_new=solver.vc,
+        crack_cond=solver.kc,
+        dt=DT,
+    )
     p = p_old.copy()
     p[model.pattern.status == 1] *= 1.01  # Dirichlet values move
     row["assembly"] = best(lambda: model.evaluate(p, stepin), repeat)
@@ -211,15 +224,33 @@ def ldpm(d_min: float, solvers: list[str], n_steps: int = 5, area: str = "projec
     from mesh_gen.build import build_mesh
 
     def solver_for(linear, t_sim, n, K_f="2.15e9", extra=""):
-        case = Case.from_text(LDPM_CASE.format(d=d_min, d2=2 * d_min, t_sim=t_sim, n=n,
-                                               K_f=K_f, linear=linear, extra=extra, area=area))
+        case = Case.from_text(
+            LDPM_CASE.format(
+                d=d_min,
+                d2=2 * d_min,
+                t_sim=t_sim,
+                n=n,
+                K_f=K_f,
+                linear=linear,
+                extra=extra,
+                area=area,
+            )
+        )
         return FlowSolver(case, mesh, None), Schedule.from_case(case)
 
-    mesh = build_mesh(Case.from_text(LDPM_CASE.format(d=d_min, d2=2 * d_min, t_sim=1, n=1,
-                                                      K_f=1, linear="auto", extra="",
-                                                      area=area)))
-    out = {"d_min": d_min, "conductance_area": area, "tets": mesh.tets.n,
-           "nodes": mesh.flow.n_nodes}
+    mesh = build_mesh(
+        Case.from_text(
+            LDPM_CASE.format(
+                d=d_min, d2=2 * d_min, t_sim=1, n=1, K_f=1, linear="auto", extra="", area=area
+            )
+        )
+    )
+    out = {
+        "d_min": d_min,
+        "conductance_area": area,
+        "tets": mesh.tets.n,
+        "nodes": mesh.flow.n_nodes,
+    }
     right = '[[flow.bc]]\nset = "right"\nkind = "pressure"\nvalue = 0.0\n'
     s, sch = solver_for("auto", 1e15, 1, K_f="inf", extra=right)
     run_standalone(s, sch)
@@ -229,9 +260,12 @@ def ldpm(d_min: float, solvers: list[str], n_steps: int = 5, area: str = "projec
         t0 = time.perf_counter()
         run_standalone(s, sch)
         st = s.model.linear.stats()
-        out[lin] = {"step": (time.perf_counter() - t0) / n_steps,
-                    "cg_iterations_per_solve": st["iterations"] / max(st["solves"], 1),
-                    "setups": st["setups"], "newton": s.newton_total / n_steps}
+        out[lin] = {
+            "step": (time.perf_counter() - t0) / n_steps,
+            "cg_iterations_per_solve": st["iterations"] / max(st["solves"], 1),
+            "setups": st["setups"],
+            "newton": s.newton_total / n_steps,
+        }
     return out
 
 
@@ -239,16 +273,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="20,45,98", help="cells per edge (nodes ~ n^3 + 6 n^2)")
     ap.add_argument("--solvers", default="direct,cg-jacobi,cg-amg")
-    ap.add_argument("--direct-max", type=int, default=20_000,
-                    help="skip the direct solver above this many unknowns")
+    ap.add_argument(
+        "--direct-max",
+        type=int,
+        default=20_000,
+        help="skip the direct solver above this many unknowns",
+    )
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--amg-refresh", default="on",
-                    help="cg-amg set-up of a changed matrix: 'on' (Galerkin refresh of the "
-                         "kept hierarchy), 'off' (built from scratch), or 'on,off'")
-    ap.add_argument("--ldpm-dmin", type=float, default=0.007,
-                    help="d_min [m] of the LDPM prism of the second table (0: skip)")
-    ap.add_argument("--ldpm-areas", default="projected,orthogonal",
-                    help="[flow] conductance_area values of the LDPM table")
+    ap.add_argument(
+        "--amg-refresh",
+        default="on",
+        help="cg-amg set-up of a changed matrix: 'on' (Galerkin refresh of the "
+        "kept hierarchy), 'off' (built from scratch), or 'on,off'",
+    )
+    ap.add_argument(
+        "--ldpm-dmin",
+        type=float,
+        default=0.007,
+        help="d_min [m] of the LDPM prism of the second table (0: skip)",
+    )
+    ap.add_argument(
+        "--ldpm-areas",
+        default="projected,orthogonal",
+        help="[flow] conductance_area values of the LDPM table",
+    )
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     solvers = [s for s in args.solvers.split(",") if s]
@@ -256,35 +304,64 @@ def main() -> None:
         print("pyamg not installed: skipping cg-amg")
         solvers.remove("cg-amg")
     rows = []
-    cols = ("nodes", "linear", "assembly", "cracks", "setup", "solve", "step",
-            "step_crack_opens", "step_cracked", "newton", "cg_iterations")
+    cols = (
+        "nodes",
+        "linear",
+        "assembly",
+        "cracks",
+        "setup",
+        "solve",
+        "step",
+        "step_crack_opens",
+        "step_cracked",
+        "newton",
+        "cg_iterations",
+    )
     print(" ".join(f"{c:>12s}" for c in cols))
     for n in sizes:
         for s in solvers:
-            if s == "direct" and n ** 3 > args.direct_max:
+            if s == "direct" and n**3 > args.direct_max:
                 continue
             modes = [m == "on" for m in args.amg_refresh.split(",")] if s == "cg-amg" else [True]
             for refresh in modes:
                 row = measure(n, s, args.repeat, refresh)
                 rows.append(row)
-                print(" ".join(f"{row[c]:>12.4g}" if isinstance(row[c], float)
-                               else f"{row[c]:>12}" for c in cols), flush=True)
-        auto = linalg.resolve_backend("auto", n ** 3)
-        print(f"  auto at {n ** 3} unknowns -> {auto}")
+                print(
+                    " ".join(
+                        f"{row[c]:>12.4g}" if isinstance(row[c], float) else f"{row[c]:>12}"
+                        for c in cols
+                    ),
+                    flush=True,
+                )
+        auto = linalg.resolve_backend("auto", n**3)
+        print(f"  auto at {n**3} unknowns -> {auto}")
     lrows = []
     for area in (a for a in args.ldpm_areas.split(",") if a and args.ldpm_dmin > 0):
         lrow = ldpm(args.ldpm_dmin, solvers, area=area)
         lrows.append(lrow)
-        print(f"LDPM prism d_min = {lrow['d_min']} m, conductance_area = {area!r}: "
-              f"{lrow['tets']} tets, {lrow['nodes']} flow nodes, apparent permeability "
-              f"{lrow['kappa_app']:.4f} kappa_0")
+        print(
+            f"LDPM prism d_min = {lrow['d_min']} m, conductance_area = {area!r}: "
+            f"{lrow['tets']} tets, {lrow['nodes']} flow nodes, apparent permeability "
+            f"{lrow['kappa_app']:.4f} kappa_0"
+        )
         for s in solvers:
             r = lrow[s]
-            print(f"  {s:>10s}: {r['step']:.4f} s/step, {r['newton']:.1f} Newton/step, "
-                  f"{r['cg_iterations_per_solve']:.0f} CG it/solve, {r['setups']} set-ups")
-    print(json.dumps({"benchmark": "flow_step", "h": H, "dt": DT, "rows": rows, "ldpm": lrows,
-                      "auto": {str(n ** 3): linalg.resolve_backend("auto", n ** 3)
-                               for n in sizes}}))
+            print(
+                f"  {s:>10s}: {r['step']:.4f} s/step, {r['newton']:.1f} Newton/step, "
+                f"{r['cg_iterations_per_solve']:.0f} CG it/solve, {r['setups']} set-ups"
+            )
+    print(
+        json.dumps(
+            {
+                "benchmark": "flow_step",
+                "h": H,
+                "dt": DT,
+                "rows": rows,
+                "ldpm": lrows,
+                "auto": {str(n**3): linalg.resolve_backend("auto", n**3) for n in sizes},
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -68,7 +68,7 @@ def peer(fifo_dir: str, a: argparse.Namespace) -> None:
         for _ in range(a.reps):
             msg = ch.recv(timeout=60.0)
             assert msg.fields["x"].nbytes == a.size
-        ch.send(Message("fields", 0, 0.0, {}))                 # ack of the batch
+        ch.send(Message("fields", 0, 0.0, {}))  # ack of the batch
     for k in range(a.batches * a.reps):
         jacobi(ch, k, {"x": big})
     jacobi(ch, 0, {"x": array(a.big, 3.0)})
@@ -83,17 +83,20 @@ def raw_fifo(nbytes: int, reps: int) -> float:
     """MB/s of a bare FIFO between two processes (write side here)."""
     d = make_fifo_dir(prefix="mldpm-bench-")
     path = d / "mech_to_flow"
-    code = ("import os,sys,fcntl\n"
-            "fd=os.open(sys.argv[1],os.O_RDONLY)\n"
-            f"fcntl.fcntl(fd,fcntl.F_SETPIPE_SZ,{PIPE_SIZE})\n"
-            "buf=bytearray(1<<22); mv=memoryview(buf); n=0\n"
-            "while True:\n"
-            "    k=os.readv(fd,[mv])\n"
-            "    if not k: break\n"
-            "    n+=k\n"
-            "print(n)\n")
-    child = subprocess.Popen([sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE,
-                             text=True)
+    code = (
+        "import os,sys,fcntl\n"
+        "fd=os.open(sys.argv[1],os.O_RDONLY)\n"
+        f"fcntl.fcntl(fd,fcntl.F_SETPIPE_SZ,{PIPE_SIZE})\n"
+        "buf=bytearray(1<<22); mv=memoryview(buf); n=0\n"
+        "while True:\n"
+        "    k=os.readv(fd,[mv])\n"
+        "    if not k: break\n"
+        "    n+=k\n"
+        "print(n)\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code, str(path)], stdout=subprocess.PIPE, text=True
+    )
     fd = os.open(path, os.O_WRONLY)
     try:
         fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_SIZE)
@@ -104,7 +107,7 @@ def raw_fifo(nbytes: int, reps: int) -> float:
     for _ in range(reps):
         off = 0
         while off < nbytes:
-            off += os.write(fd, data[off:off + (1 << 22)])
+            off += os.write(fd, data[off : off + (1 << 22)])
     os.close(fd)
     got = int(child.communicate(timeout=60)[0])
     dt = time.perf_counter() - t0
@@ -127,8 +130,13 @@ def main() -> None:
         return
 
     d = make_fifo_dir(prefix="mldpm-bench-")
-    args = [f"--size={a.size}", f"--reps={a.reps}", f"--batches={a.batches}",
-            f"--big={a.big}", f"--lat={a.lat}"]
+    args = [
+        f"--size={a.size}",
+        f"--reps={a.reps}",
+        f"--batches={a.batches}",
+        f"--big={a.big}",
+        f"--lat={a.lat}",
+    ]
     child = subprocess.Popen([sys.executable, __file__, "--peer", str(d), *args])
     try:
         ch = FifoChannel(d, "mech", TIMEOUTS).open()
@@ -180,13 +188,19 @@ def main() -> None:
         "floor_MBps": FLOOR_MBPS,
         "ok": max(oneway) >= FLOOR_MBPS,
     }
-    print(f"10 MB arrays, one way: {res['oneway_MBps']:.0f} MB/s best, "
-          f"{res['oneway_MBps_median']:.0f} median (floor {FLOOR_MBPS:.0f}); "
-          f"raw FIFO {res['raw_fifo_MBps']:.0f} MB/s")
-    print(f"Jacobi 10 MB each way: {res['jacobi_MBps']:.0f} MB/s per direction; "
-          f"50 MB each way in {big_s:.2f} s")
-    print(f"empty sync point: {res['sync_latency_us']:.0f} us median, "
-          f"{res['sync_latency_us_p90']:.0f} us p90 over {a.lat}")
+    print(
+        f"10 MB arrays, one way: {res['oneway_MBps']:.0f} MB/s best, "
+        f"{res['oneway_MBps_median']:.0f} median (floor {FLOOR_MBPS:.0f}); "
+        f"raw FIFO {res['raw_fifo_MBps']:.0f} MB/s"
+    )
+    print(
+        f"Jacobi 10 MB each way: {res['jacobi_MBps']:.0f} MB/s per direction; "
+        f"50 MB each way in {big_s:.2f} s"
+    )
+    print(
+        f"empty sync point: {res['sync_latency_us']:.0f} us median, "
+        f"{res['sync_latency_us_p90']:.0f} us p90 over {a.lat}"
+    )
     print(json.dumps(res))
 
 

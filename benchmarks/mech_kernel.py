@@ -52,8 +52,10 @@ import time
 from types import SimpleNamespace
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")          # as mldpm-mech (mech_solver/cli.py)
-sys.path[:0] = [os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", d) for d in ("", "tests")]
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as mldpm-mech (mech_solver/cli.py)
+sys.path[:0] = [
+    os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", d) for d in ("", "tests")
+]
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
@@ -86,8 +88,9 @@ xdmf = false
 scatter = "{{scatter}}"
 """
 
-TERZAGHI_MESH = prism_mesh_toml((0.5, 0.1, 0.1), seed=1, d_min=0.010, d_max=0.020,
-                                volume_fraction=0.56, n_F=0.5)
+TERZAGHI_MESH = prism_mesh_toml(
+    (0.5, 0.1, 0.1), seed=1, d_min=0.010, d_max=0.020, volume_fraction=0.56, n_F=0.5
+)
 
 #: stretch along x as a multiple of the tensile limit strain sigma_t / E0
 STATES = {"elastic": 0.5, "fracturing": 1.15, "heavy": 2.0}
@@ -117,22 +120,40 @@ def replicate(m, copies: int):
         return np.ascontiguousarray(np.concatenate([a] * copies))
 
     coords = np.concatenate([p.coords + s for s in shift])
-    offs = (np.arange(copies) * npart)
+    offs = np.arange(copies) * npart
     particles = SimpleNamespace(
-        coords=coords, n=npart * copies, diameter=rep(p.diameter),
-        cell_volume=rep(p.cell_volume), cell_second_moment=rep(p.cell_second_moment),
-        cell_centroid_offset=rep(p.cell_centroid_offset))
-    tets = SimpleNamespace(nodes=np.concatenate([t.nodes + o for o in offs]), n=t.n * copies,
-                           volume=rep(t.volume))
+        coords=coords,
+        n=npart * copies,
+        diameter=rep(p.diameter),
+        cell_volume=rep(p.cell_volume),
+        cell_second_moment=rep(p.cell_second_moment),
+        cell_centroid_offset=rep(p.cell_centroid_offset),
+    )
+    tets = SimpleNamespace(
+        nodes=np.concatenate([t.nodes + o for o in offs]), n=t.n * copies, volume=rep(t.volume)
+    )
     centroid = np.concatenate([f.centroid + s for s in shift])
     facets = SimpleNamespace(
         particles=np.concatenate([f.particles + o for o in offs]),
-        tet=np.arange(f.n * copies) // 12, centroid=centroid, normal=rep(f.normal), m=rep(f.m),
-        l=rep(f.l), projected_area=rep(f.projected_area), edge_length=rep(f.edge_length),
-        n=f.n * copies)
-    return SimpleNamespace(particles=particles, tets=tets, facets=facets, node_sets={},
-                           face_sets={}, flow=SimpleNamespace(n_elements=0),
-                           fingerprint="benchmark", boundary_faces=None)
+        tet=np.arange(f.n * copies) // 12,
+        centroid=centroid,
+        normal=rep(f.normal),
+        m=rep(f.m),
+        l=rep(f.l),
+        projected_area=rep(f.projected_area),
+        edge_length=rep(f.edge_length),
+        n=f.n * copies,
+    )
+    return SimpleNamespace(
+        particles=particles,
+        tets=tets,
+        facets=facets,
+        node_sets={},
+        face_sets={},
+        flow=SimpleNamespace(n_elements=0),
+        fingerprint="benchmark",
+        boundary_faces=None,
+    )
 
 
 @njit(parallel=True, cache=True)
@@ -179,8 +200,9 @@ def prestrain(solver, stretch: float):
     rng = np.random.default_rng(1)
     u[:, 0] = e * (x[:, 0] - x[:, 0].mean())
     u[:, 2] = -1.5 * e * (x[:, 2] - x[:, 2].mean())
-    u[:, :3] += rng.normal(scale=0.002 * e * np.ptp(x[:, 0]) / max(1, len(x)) ** (1 / 3),
-                           size=(u.shape[0], 3))
+    u[:, :3] += rng.normal(
+        scale=0.002 * e * np.ptp(x[:, 0]) / max(1, len(x)) ** (1 / 3), size=(u.shape[0], 3)
+    )
 
 
 def inelastic_fraction(solver) -> float:
@@ -214,22 +236,31 @@ def time_steps(solver, threads: int, steps: int, stretch: float, reps: int = 3) 
     rates = []
     for _ in range(reps):
         reset(solver, stretch)
-        solver.step(dt)                      # warm-up (compilation is cached)
+        solver.step(dt)  # warm-up (compilation is cached)
         start = inelastic_fraction(solver)
         t_end = solver.state.t + steps * dt
         c0 = time.process_time()
         t0 = time.perf_counter()
-        solver.advance_to(t_end)             # as in a run: blocks of check_every steps
+        solver.advance_to(t_end)  # as in a run: blocks of check_every steps
         wall = time.perf_counter() - t0
         rates.append(steps * nf / wall)
         if wall < best:
             best = wall
             cpu = time.process_time() - c0
-    return {"facets": nf, "particles": solver.mesh.particles.n, "threads": threads,
-            "steps": steps, "seconds": best, "facet_updates_per_s": steps * nf / best,
-            "rates_per_rep": rates, "cpu_seconds": cpu, "load_average": os.getloadavg()[0],
-            "steps_per_s": steps / best, "inelastic_fraction_start": start,
-            "inelastic_fraction": inelastic_fraction(solver)}
+    return {
+        "facets": nf,
+        "particles": solver.mesh.particles.n,
+        "threads": threads,
+        "steps": steps,
+        "seconds": best,
+        "facet_updates_per_s": steps * nf / best,
+        "rates_per_rep": rates,
+        "cpu_seconds": cpu,
+        "load_average": os.getloadavg()[0],
+        "steps_per_s": steps / best,
+        "inelastic_fraction_start": start,
+        "inelastic_fraction": inelastic_fraction(solver),
+    }
 
 
 def make_solver(mesh, scatter: str):
@@ -242,8 +273,12 @@ def make_solver(mesh, scatter: str):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="20000,200000,2000000")
-    ap.add_argument("--steps", type=int, default=0,
-                    help="steps per timing (default: 6e7 facet-updates, at least 30 steps)")
+    ap.add_argument(
+        "--steps",
+        type=int,
+        default=0,
+        help="steps per timing (default: 6e7 facet-updates, at least 30 steps)",
+    )
     ap.add_argument("--reps", type=int, default=3, help="repetitions per figure (best is kept)")
     ap.add_argument("--schemes", default="chunks")
     ap.add_argument("--states", default="elastic,fracturing,heavy")
@@ -254,27 +289,36 @@ def main():
     states = a.states.split(",")
     threads_all = sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)})
     load = os.getloadavg()[0]
-    print(f"numba {numba.__version__}, threading layer {numba.config.THREADING_LAYER}, "
-          f"{numba.config.NUMBA_NUM_THREADS} threads, OMP_WAIT_POLICY "
-          f"{os.environ.get('OMP_WAIT_POLICY')}; load average {load:.2f} at start")
+    print(
+        f"numba {numba.__version__}, threading layer {numba.config.THREADING_LAYER}, "
+        f"{numba.config.NUMBA_NUM_THREADS} threads, OMP_WAIT_POLICY "
+        f"{os.environ.get('OMP_WAIT_POLICY')}; load average {load:.2f} at start"
+    )
     bw = triad_bandwidth()
     print(f"STREAM-like triad ({threads_all[-1]} threads): {bw / 1e9:.2f} GB/s")
     results = []
 
     def report(r, scatter, state):
         bpf = bytes_per_facet_update(scatter)
-        r.update(scatter=scatter, state=state, bytes_per_facet_update=bpf,
-                 bandwidth_bound_updates_per_s=bw / bpf,
-                 fraction_of_bound=r["facet_updates_per_s"] / (bw / bpf))
+        r.update(
+            scatter=scatter,
+            state=state,
+            bytes_per_facet_update=bpf,
+            bandwidth_bound_updates_per_s=bw / bpf,
+            fraction_of_bound=r["facet_updates_per_s"] / (bw / bpf),
+        )
         results.append(r)
         spread = "/".join(f"{x / 1e6:.1f}" for x in r["rates_per_rep"])
-        print(f"{r.get('mesh', 'blocks'):9s} {r['facets']:>9d} facets  {scatter:6s} {state:10s} "
-              f"{r['threads']} thr: {r['facet_updates_per_s'] / 1e6:7.2f} M facet-updates/s "
-              f"{r['steps_per_s']:8.1f} steps/s ({r['steps']} steps, {r['seconds']:.2f} s; "
-              f"{bpf:.0f} B/update, {100 * r['fraction_of_bound']:.0f}% of the triad bound; "
-              f"{100 * r['inelastic_fraction_start']:.0f}% -> {100 * r['inelastic_fraction']:.0f}% "
-              f"facets inelastic; reps {spread}; cpu/wall {r['cpu_seconds'] / r['seconds']:.2f}; "
-              f"load {r['load_average']:.1f})", flush=True)
+        print(
+            f"{r.get('mesh', 'blocks'):9s} {r['facets']:>9d} facets  {scatter:6s} {state:10s} "
+            f"{r['threads']} thr: {r['facet_updates_per_s'] / 1e6:7.2f} M facet-updates/s "
+            f"{r['steps_per_s']:8.1f} steps/s ({r['steps']} steps, {r['seconds']:.2f} s; "
+            f"{bpf:.0f} B/update, {100 * r['fraction_of_bound']:.0f}% of the triad bound; "
+            f"{100 * r['inelastic_fraction_start']:.0f}% -> {100 * r['inelastic_fraction']:.0f}% "
+            f"facets inelastic; reps {spread}; cpu/wall {r['cpu_seconds'] / r['seconds']:.2f}; "
+            f"load {r['load_average']:.1f})",
+            flush=True,
+        )
 
     if not a.no_terzaghi:
         from mesh_gen.build import build_mesh
@@ -297,22 +341,36 @@ def main():
             solver = make_solver(mesh, scatter)
             for state in states:
                 for threads in threads_all:
-                    report(time_steps(solver, threads, steps, STATES[state], a.reps),
-                           scatter, state)
+                    report(
+                        time_steps(solver, threads, steps, STATES[state], a.reps), scatter, state
+                    )
             del solver
     speedups = {}
     for r2 in results:
         if r2["threads"] != 2:
             continue
         for r1 in results:
-            if (r1["threads"] == 1 and r1["facets"] == r2["facets"]
-                    and r1["scatter"] == r2["scatter"] and r1["state"] == r2["state"]):
+            if (
+                r1["threads"] == 1
+                and r1["facets"] == r2["facets"]
+                and r1["scatter"] == r2["scatter"]
+                and r1["state"] == r2["state"]
+            ):
                 speedups[f"{r2['facets']}_{r2['scatter']}_{r2['state']}"] = (
-                    r2["facet_updates_per_s"] / r1["facet_updates_per_s"])
-    print(json.dumps({"benchmark": "mech_kernel", "triad_bandwidth_Bps": bw,
-                      "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
-                      "load_average_at_start": load, "speedup_2_threads": speedups,
-                      "results": results}))
+                    r2["facet_updates_per_s"] / r1["facet_updates_per_s"]
+                )
+    print(
+        json.dumps(
+            {
+                "benchmark": "mech_kernel",
+                "triad_bandwidth_Bps": bw,
+                "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY"),
+                "load_average_at_start": load,
+                "speedup_2_threads": speedups,
+                "results": results,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -40,8 +40,13 @@ from mech_solver.law import N_HISTORY, MaterialParams, init_history  # noqa: E40
 from mech_solver.law.kernel import N_OUT, _update_facets  # noqa: E402
 
 MIXES = ("elastic", "softening", "unloading", "compaction", "friction", "specimen")
-SPECIMEN = {"elastic": 0.85, "softening": 0.05, "unloading": 0.05, "compaction": 0.025,
-            "friction": 0.025}
+SPECIMEN = {
+    "elastic": 0.85,
+    "softening": 0.05,
+    "unloading": 0.05,
+    "compaction": 0.025,
+    "friction": 0.025,
+}
 
 
 def kind_state(kind: str, n: int, P: MaterialParams, rng) -> tuple[np.ndarray, np.ndarray]:
@@ -106,8 +111,16 @@ def main():
     ap.add_argument("--reps", type=int, default=10)
     ap.add_argument("--mixes", default=",".join(MIXES))
     args = ap.parse_args()
-    P = MaterialParams(sigma_t=4.0e6, l_t=0.12, r_st=2.7, alpha=0.25, E0=4.0e10,
-                       sigma_c0=3.0e7, mu_inf=0.05, sigma_N0=6.0e7)
+    P = MaterialParams(
+        sigma_t=4.0e6,
+        l_t=0.12,
+        r_st=2.7,
+        alpha=0.25,
+        E0=4.0e10,
+        sigma_c0=3.0e7,
+        mu_inf=0.05,
+        sigma_N0=6.0e7,
+    )
     p = P.to_array()
     bytes_per_update = 24 + 8 + 8 + 2 * 8 * N_HISTORY + 8 * N_OUT
     threads = sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)})
@@ -119,12 +132,24 @@ def main():
             results[mix][str(th)] = wall_rate
             if th == 1:
                 results[mix]["1_cpu"] = cpu_rate
-            print(f"{mix:10s} threads={th}: {wall_rate / 1e6:7.1f} M facet-updates/s"
-                  + (f" (by CPU time {cpu_rate / 1e6:.1f})" if th == 1 else "")
-                  + f", {wall_rate * bytes_per_update / 1e9:.1f} GB/s moved", flush=True)
-    print(json.dumps({"benchmark": "mech_law", "facets": args.facets, "reps": args.reps,
-                      "n_history": N_HISTORY, "bytes_per_update": bytes_per_update,
-                      "facet_updates_per_s": results}))
+            print(
+                f"{mix:10s} threads={th}: {wall_rate / 1e6:7.1f} M facet-updates/s"
+                + (f" (by CPU time {cpu_rate / 1e6:.1f})" if th == 1 else "")
+                + f", {wall_rate * bytes_per_update / 1e9:.1f} GB/s moved",
+                flush=True,
+            )
+    print(
+        json.dumps(
+            {
+                "benchmark": "mech_law",
+                "facets": args.facets,
+                "reps": args.reps,
+                "n_history": N_HISTORY,
+                "bytes_per_update": bytes_per_update,
+                "facet_updates_per_s": results,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -43,9 +43,12 @@ def case_text(size, law: str) -> str:
     """The prism of tests/test_mech_mpi.py's ``fracture`` case at ``size`` [m]: compressed
     within the elastic range (``elastic``) or pulled past the peak (``fracture``)."""
     u, rise = (-2e-5 * size[2], 1e-3) if law == "elastic" else (4e-4 * size[2], 2e-3)
-    return (prism_mesh_toml(size, seed=1, d_min=0.006, d_max=0.012) + CONCRETE
-            + mech_bcs_toml(fixed("bottom"), pulled("top", "uz", u, rise_time=rise))
-            + f"[coupling]\nt_sim = {rise}\nn_sync = 1\n")
+    return (
+        prism_mesh_toml(size, seed=1, d_min=0.006, d_max=0.012)
+        + CONCRETE
+        + mech_bcs_toml(fixed("bottom"), pulled("top", "uz", u, rise_time=rise))
+        + f"[coupling]\nt_sim = {rise}\nn_sync = 1\n"
+    )
 
 
 def _uptime() -> str:
@@ -68,8 +71,13 @@ def worker(args) -> None:
     numba.set_num_threads(1)
     case = Case.from_text(case_text(args.size, args.law), "scaling.toml")
     mesh, _ = load_mesh(comm, case, None)
-    res = {"ranks": size, "facets": mesh.facets.n, "tets": mesh.tets.n,
-           "particles": mesh.particles.n, "law": args.law}
+    res = {
+        "ranks": size,
+        "facets": mesh.facets.n,
+        "tets": mesh.tets.n,
+        "particles": mesh.particles.n,
+        "law": args.law,
+    }
     if rank == 0 and size > 1:
         for method in ("metis", "rcb"):
             w0 = time.perf_counter()
@@ -81,7 +89,7 @@ def worker(args) -> None:
     s = DistributedMechSolver(case, mesh, out_dir, comm=comm)
     s.initialize()
     dt = s.dt
-    if args.law == "fracture":      # past the peak: a third of the ramp
+    if args.law == "fracture":  # past the peak: a third of the ramp
         n_pre = int(0.35 * 2e-3 / dt)
         s.run_steps(n_pre, dt)
         res["pre_steps"] = n_pre
@@ -110,7 +118,7 @@ def worker(args) -> None:
     comm.Barrier()
     res["output_seconds"] = time.perf_counter() - w0
     s.finalize()
-    if size >= 2:                                      # ping-pong rank 0 <-> 1
+    if size >= 2:  # ping-pong rank 0 <-> 1
         for nbytes in (8, 4 << 20):
             buf = np.zeros(nbytes // 8)
             reps = 200 if nbytes == 8 else 20
@@ -152,9 +160,18 @@ def serial(args) -> None:
         s.run_steps(args.steps, dt)
         w = (time.perf_counter() - w0) / args.steps
         best = w if best is None else min(best, w)
-    print("RESULT " + json.dumps({"serial_threads": numba.get_num_threads(),
-                                  "s_per_step": best, "facets": mesh.facets.n,
-                                  "mfu_per_s": mesh.facets.n / best / 1e6}), flush=True)
+    print(
+        "RESULT "
+        + json.dumps(
+            {
+                "serial_threads": numba.get_num_threads(),
+                "s_per_step": best,
+                "facets": mesh.facets.n,
+                "mfu_per_s": mesh.facets.n / best / 1e6,
+            }
+        ),
+        flush=True,
+    )
 
 
 def surface(args) -> None:
@@ -163,14 +180,19 @@ def surface(args) -> None:
     from mesh_gen.cache import mesh_for_case
     from mldpm_case import Case
 
-    case = Case.from_text(case_text(args.size, "elastic").replace(
-        "d_min = 0.006", f"d_min = {args.d_min}").replace("d_max = 0.012",
-                                                           f"d_max = {2 * args.d_min}"),
-        "surface.toml")
+    case = Case.from_text(
+        case_text(args.size, "elastic")
+        .replace("d_min = 0.006", f"d_min = {args.d_min}")
+        .replace("d_max = 0.012", f"d_max = {2 * args.d_min}"),
+        "surface.toml",
+    )
     w0 = time.perf_counter()
     mesh, _ = mesh_for_case(case)
-    print(f"mesh {mesh.particles.n} particles, {mesh.tets.n} tets, {mesh.facets.n} facets "
-          f"({time.perf_counter() - w0:.1f} s)", flush=True)
+    print(
+        f"mesh {mesh.particles.n} particles, {mesh.tets.n} tets, {mesh.facets.n} facets "
+        f"({time.perf_counter() - w0:.1f} s)",
+        flush=True,
+    )
     for n in args.parts:
         w0 = time.perf_counter()
         parts = partition_particles(mesh.particles.coords, mesh.tets.nodes, n, "metis")
@@ -179,10 +201,16 @@ def surface(args) -> None:
         comp = q.pop("computed_tets")
         gh = q.pop("ghosts")
         nb = q.pop("neighbours")
-        q.update(seconds=time.perf_counter() - w0, tets_per_part=mesh.tets.n / n,
-                 ghosts_mean=sum(gh) / n, ghosts_max=max(gh), computed_max=max(comp),
-                 computed_mean=sum(comp) / n, neighbours_mean=sum(nb) / n,
-                 neighbours_max=max(nb))
+        q.update(
+            seconds=time.perf_counter() - w0,
+            tets_per_part=mesh.tets.n / n,
+            ghosts_mean=sum(gh) / n,
+            ghosts_max=max(gh),
+            computed_max=max(comp),
+            computed_mean=sum(comp) / n,
+            neighbours_mean=sum(nb) / n,
+            neighbours_max=max(nb),
+        )
         print("RESULT " + json.dumps(q), flush=True)
 
 
@@ -196,51 +224,62 @@ def model(args) -> None:
     """
     import numpy as np
 
-    rows = [json.loads(ln[7:]) for ln in Path(args.model).read_text().splitlines()
-            if ln.startswith("RESULT ")]
+    rows = [
+        json.loads(ln[7:])
+        for ln in Path(args.model).read_text().splitlines()
+        if ln.startswith("RESULT ")
+    ]
     # imbalance (max / mean computed tets) interpolated in log n over every partition
     n_all = np.array([r["tets_per_part"] for r in rows])[::-1]
     imb_all = np.array([r["computed_max"] / r["computed_mean"] for r in rows])[::-1]
-    rows = [r for r in rows if r["n_parts"] >= 16]            # 3-D parts, not slabs
+    rows = [r for r in rows if r["n_parts"] >= 16]  # 3-D parts, not slabs
     n = np.array([r["tets_per_part"] for r in rows])
     rho = np.array([r["computed_mean"] / r["tets_per_part"] - 1.0 for r in rows])
     g = np.array([r["ghosts_mean"] for r in rows])
     kr, cr = np.polyfit(np.log(n), np.log(rho), 1)
     kg, cg = np.polyfit(np.log(n), np.log(g), 1)
     m = max(r["neighbours_mean"] for r in rows)
-    print(f"fit over {len(rows)} partitions ({n.min():.0f}..{n.max():.0f} tets per part): "
-          f"rho(n) = {np.exp(cr):.3g} n^{kr:.3f}, g(n) = {np.exp(cg):.3g} n^{kg:.3f}, "
-          f"imbalance {imb_all.min():.3f}..{imb_all.max():.3f}, neighbours {m:.1f}")
+    print(
+        f"fit over {len(rows)} partitions ({n.min():.0f}..{n.max():.0f} tets per part): "
+        f"rho(n) = {np.exp(cr):.3g} n^{kr:.3f}, g(n) = {np.exp(cg):.3g} n^{kg:.3f}, "
+        f"imbalance {imb_all.min():.3f}..{imb_all.max():.3f}, neighbours {m:.1f}"
+    )
     tf, to, a, beta = args.t_facet, args.t_step, args.latency, args.bandwidth
 
     def step(n_t):
-        r = np.exp(cr) * n_t ** kr
+        r = np.exp(cr) * n_t**kr
         imb = float(np.interp(np.log(n_t), np.log(n_all), imb_all))
-        comm = m * a + 48.0 * np.exp(cg) * n_t ** kg / beta
+        comm = m * a + 48.0 * np.exp(cg) * n_t**kg / beta
         work = tf * 12.0 * n_t * (1.0 + r) * imb
         hidden = tf * 12.0 * n_t * max(0.0, 1.0 - r)
         return work + to + max(0.0, comm - hidden), work, comm, r
 
     n_tets = args.facets / 12.0
     t1 = tf * args.facets + to
-    print(f"strong scaling, {args.facets:.3g} facets; t_f = {tf * 1e9:.0f} ns, t_o = "
-          f"{to * 1e6:.0f} us, latency {a * 1e6:.2f} us, {beta / 1e9:.2f} GB/s per rank; "
-          f"T(1) = {t1 * 1e3:.1f} ms/step")
+    print(
+        f"strong scaling, {args.facets:.3g} facets; t_f = {tf * 1e9:.0f} ns, t_o = "
+        f"{to * 1e6:.0f} us, latency {a * 1e6:.2f} us, {beta / 1e9:.2f} GB/s per rank; "
+        f"T(1) = {t1 * 1e3:.1f} ms/step"
+    )
     print("   P  tets/rank  rho   comm_us  T_ms   speedup  efficiency  h/1e5 steps")
     for P in (1, 2, 8, 32, 128, 256, 512, 1024):
         if P == 1:
             T, c, r = t1, 0.0, 0.0
         else:
             T, _, c, r = step(n_tets / P)
-        print(f"{P:5d} {n_tets / P:9.0f} {r:5.2f} {c * 1e6:8.1f} {T * 1e3:7.3f} {t1 / T:8.1f} "
-              f"{t1 / T / P:10.2f} {T * 1e5 / 3600:8.2f}")
+        print(
+            f"{P:5d} {n_tets / P:9.0f} {r:5.2f} {c * 1e6:8.1f} {T * 1e3:7.3f} {t1 / T:8.1f} "
+            f"{t1 / T / P:10.2f} {T * 1e5 / 3600:8.2f}"
+        )
     print("weak scaling (tets per rank fixed): efficiency T(1 rank) / T(P ranks)")
     for n_t in (1000, 5000, 20000):
         T, _, c, r = step(float(n_t))
         t1w = tf * 12.0 * n_t + to
-        print(f"  {n_t:6d} tets/rank ({12 * n_t} facets): T = {T * 1e3:.3f} ms, rho {r:.2f}, "
-              f"comm {c * 1e6:.1f} us, efficiency {t1w / T:.2f} at any P >= 16 "
-              f"(1024 ranks: {1024 * 12 * n_t / 1e6:.0f} M facets)")
+        print(
+            f"  {n_t:6d} tets/rank ({12 * n_t} facets): T = {T * 1e3:.3f} ms, rho {r:.2f}, "
+            f"comm {c * 1e6:.1f} us, efficiency {t1w / T:.2f} at any P >= 16 "
+            f"(1024 ranks: {1024 * 12 * n_t / 1e6:.0f} M facets)"
+        )
 
 
 def main() -> None:
@@ -255,8 +294,11 @@ def main() -> None:
     ap.add_argument("--surface", action="store_true")
     ap.add_argument("--parts", default="2,4,8,16,32,64")
     ap.add_argument("--d-min", type=float, default=0.006)
-    ap.add_argument("--model", default=None, help="fit docs/scaling.md's model to this "
-                    "--surface output and print the predictions")
+    ap.add_argument(
+        "--model",
+        default=None,
+        help="fit docs/scaling.md's model to this --surface output and print the predictions",
+    )
     ap.add_argument("--facets", type=float, default=5e6)
     ap.add_argument("--t-facet", type=float, default=120e-9, help="compute per facet [s]")
     ap.add_argument("--t-step", type=float, default=2e-4, help="fixed cost per step [s]")
@@ -279,8 +321,18 @@ def main() -> None:
     from mech_solver.parallel.cli import mpiexec_command
 
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
-    base = ["--size", ",".join(map(str, args.size)), "--steps", str(args.steps), "--repeat",
-            str(args.repeat), "--law", args.law, "--tmp", args.tmp]
+    base = [
+        "--size",
+        ",".join(map(str, args.size)),
+        "--steps",
+        str(args.steps),
+        "--repeat",
+        str(args.repeat),
+        "--law",
+        args.law,
+        "--tmp",
+        args.tmp,
+    ]
     results = []
     runs = [("mpi", int(n)) for n in args.ranks.split(",")]
     if not args.no_serial:

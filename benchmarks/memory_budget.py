@@ -99,14 +99,25 @@ def arrays_of(root, name: str = "", depth: int = 0, seen=None, out=None):
         items = [(str(k), v) for k, v in root.items()]
     elif isinstance(root, (list, tuple)):
         fields = getattr(root, "_fields", None)
-        items = list(zip(fields, root, strict=True)) if fields else [(str(i), v) for i, v in enumerate(root)]
+        items = (
+            list(zip(fields, root, strict=True))
+            if fields
+            else [(str(i), v) for i, v in enumerate(root)]
+        )
     elif hasattr(root, "__dict__") or hasattr(root, "__slots__"):
         d = dict(getattr(root, "__dict__", {}))
         for s in getattr(type(root), "__slots__", ()):
             if hasattr(root, s):
                 d[s] = getattr(root, s)
         if type(root).__module__.split(".")[0] not in (
-                "mech_solver", "flow_solver", "mesh_gen", "ipc", "mldpm_case", "scipy", "pyamg"):
+            "mech_solver",
+            "flow_solver",
+            "mesh_gen",
+            "ipc",
+            "mldpm_case",
+            "scipy",
+            "pyamg",
+        ):
             return out
         items = list(d.items())
         if type(root).__module__.startswith("scipy.sparse"):
@@ -168,18 +179,27 @@ def run_role(role: str, case_file: str, mesh_file: str, steps: int) -> dict:
         s.write_output()
         n = mesh.flow.n_nodes
     wall = time.perf_counter() - t0
-    counts = {"particles": int(mesh.particles.n), "tets": int(mesh.tets.n),
-              "facets": int(mesh.facets.n)}
+    counts = {
+        "particles": int(mesh.particles.n),
+        "tets": int(mesh.tets.n),
+        "facets": int(mesh.facets.n),
+    }
     del mesh, case  # as the CLIs do once the solver is built
     gc.collect()
     rss_end = rss_bytes()
     arrays = arrays_of(s, "")
     total = sum(nb for _, nb in arrays)
     return {
-        "role": role, "n": int(n), "unit": "facet" if role == "mech" else "flow node",
-        "categories": categorise(role, arrays), "arrays_total": total,
-        "rss_start": rss0, "rss_after_mesh_read": rss_mesh, "rss_end": rss_end,
-        "peak_rss": peak_bytes(), "wall_s": wall,
+        "role": role,
+        "n": int(n),
+        "unit": "facet" if role == "mech" else "flow node",
+        "categories": categorise(role, arrays),
+        "arrays_total": total,
+        "rss_start": rss0,
+        "rss_after_mesh_read": rss_mesh,
+        "rss_end": rss_end,
+        "peak_rss": peak_bytes(),
+        "wall_s": wall,
         "biggest": _biggest(arrays),
         "mesh_counts": counts,
     }
@@ -187,20 +207,26 @@ def run_role(role: str, case_file: str, mesh_file: str, steps: int) -> dict:
 
 def report(r: dict) -> str:
     n, u = r["n"], r["unit"]
-    lines = [f"{r['role']}: {n:,} {u}s ({r['mesh_counts']['facets']:,} facets, "
-             f"{r['mesh_counts']['tets']:,} tets); set-up and steps {r['wall_s']:.1f} s",
-             f"  {'category':<72}{'MB':>9}{'B/' + u:>12}"]
+    lines = [
+        f"{r['role']}: {n:,} {u}s ({r['mesh_counts']['facets']:,} facets, "
+        f"{r['mesh_counts']['tets']:,} tets); set-up and steps {r['wall_s']:.1f} s",
+        f"  {'category':<72}{'MB':>9}{'B/' + u:>12}",
+    ]
     for cat, nb in sorted(r["categories"].items(), key=lambda kv: -kv[1]):
         lines.append(f"  {cat:<72}{nb / 1e6:9.1f}{nb / n:12.0f}")
     t = r["arrays_total"]
     grow = r["rss_end"] - r["rss_start"]
     lines.append(f"  {'arrays held by the solver':<72}{t / 1e6:9.1f}{t / n:12.0f}")
-    lines.append(f"  {'RSS growth (mesh read, set-up, steps, mesh released)':<72}{grow / 1e6:9.1f}"
-                 f"{grow / n:12.0f}")
-    lines.append(f"  {'peak RSS of the process':<72}{r['peak_rss'] / 1e6:9.1f}"
-                 f"{r['peak_rss'] / n:12.0f}")
-    lines.append("  largest arrays: " + ", ".join(f"{p} {nb / 1e6:.1f} MB"
-                                                  for p, nb in r["biggest"]))
+    lines.append(
+        f"  {'RSS growth (mesh read, set-up, steps, mesh released)':<72}{grow / 1e6:9.1f}"
+        f"{grow / n:12.0f}"
+    )
+    lines.append(
+        f"  {'peak RSS of the process':<72}{r['peak_rss'] / 1e6:9.1f}{r['peak_rss'] / n:12.0f}"
+    )
+    lines.append(
+        "  largest arrays: " + ", ".join(f"{p} {nb / 1e6:.1f} MB" for p, nb in r["biggest"])
+    )
     return "\n".join(lines)
 
 
@@ -222,9 +248,22 @@ def main(argv=None) -> int:
         _, mesh = mesh_for_case(_case(a.case, ("mesh",)))
     results = []
     for role in ("mech", "flow"):
-        p = subprocess.run([sys.executable, __file__, a.case, "--mesh", str(mesh), "--role", role,
-                            "--steps", str(a.steps)], capture_output=True, text=True,
-                           env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+        p = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                a.case,
+                "--mesh",
+                str(mesh),
+                "--role",
+                role,
+                "--steps",
+                str(a.steps),
+            ],
+            capture_output=True,
+            text=True,
+            env=dict(os.environ, OPENBLAS_NUM_THREADS="1"),
+        )
         if p.returncode != 0:
             sys.stderr.write(p.stderr)
             return 1

@@ -31,8 +31,7 @@ from mesh_gen.build import build_mesh  # noqa: E402
 from mesh_gen.io import GROUPS, dataset_checksum, read_mesh, write_mesh  # noqa: E402
 from mldpm_case import Case  # noqa: E402
 
-MILLION = prism_mesh_toml((0.1, 0.1, 0.6), seed=1, d_min=0.004, d_max=0.012,
-                          volume_fraction=0.6)
+MILLION = prism_mesh_toml((0.1, 0.1, 0.6), seed=1, d_min=0.004, d_max=0.012, volume_fraction=0.6)
 
 
 def _paper_mesh():
@@ -43,7 +42,9 @@ def _paper_mesh():
         return "paper Terzaghi deck", mesh_for_case(case)[0]
     except Exception as exc:  # no decks here: our own mesh of the same column
         print(f"(paper deck unavailable: {exc}; using cases/terzaghi_mode1.toml)")
-        return "terzaghi_mode1", build_mesh(Case.load(HERE.parent / "cases" / "terzaghi_mode1.toml"))
+        return "terzaghi_mode1", build_mesh(
+            Case.load(HERE.parent / "cases" / "terzaghi_mode1.toml")
+        )
 
 
 def _arrays(mesh):
@@ -62,14 +63,22 @@ def measure(label, mesh, folder: Path) -> dict:
     back = read_mesh(path)
     t_sum = min(_timed(lambda: [dataset_checksum(a) for a in _arrays(back)]) for _ in range(3))
     nbytes = sum(a.nbytes for a in _arrays(back))
-    row = {"mesh": label, "facets": int(mesh.facets.n), "tets": int(mesh.tets.n),
-           "file_MB": round(path.stat().st_size / 1e6, 1), "arrays_MB": round(nbytes / 1e6, 1),
-           "read_s": round(t_read, 4), "checksum_s": round(t_sum, 4),
-           "checksum_share": round(t_sum / t_read, 3),
-           "checksum_GB_per_s": round(nbytes / t_sum / 1e9, 2)}
-    print(f"{label}: {row['facets']} facets, {row['file_MB']} MB; read_mesh {t_read:.3f} s, "
-          f"of which checksums {t_sum:.3f} s ({100 * row['checksum_share']:.0f} %, "
-          f"{row['checksum_GB_per_s']} GB/s)")
+    row = {
+        "mesh": label,
+        "facets": int(mesh.facets.n),
+        "tets": int(mesh.tets.n),
+        "file_MB": round(path.stat().st_size / 1e6, 1),
+        "arrays_MB": round(nbytes / 1e6, 1),
+        "read_s": round(t_read, 4),
+        "checksum_s": round(t_sum, 4),
+        "checksum_share": round(t_sum / t_read, 3),
+        "checksum_GB_per_s": round(nbytes / t_sum / 1e9, 2),
+    }
+    print(
+        f"{label}: {row['facets']} facets, {row['file_MB']} MB; read_mesh {t_read:.3f} s, "
+        f"of which checksums {t_sum:.3f} s ({100 * row['checksum_share']:.0f} %, "
+        f"{row['checksum_GB_per_s']} GB/s)"
+    )
     return row
 
 

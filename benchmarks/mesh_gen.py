@@ -45,9 +45,16 @@ def run(d_min: float, d_max: float) -> dict:
     mesh = build_mesh(case)
     seconds = time.perf_counter() - t0
     c = mesh.counts
-    return {"d_min": d_min, "d_max": d_max, "aggregates": mesh.metadata["n_aggregates"],
-            "particles": c["particles"], "tets": c["tets"], "facets": c["facets"],
-            "flow_elements": c["flow_elements"], "seconds": round(seconds, 3)}
+    return {
+        "d_min": d_min,
+        "d_max": d_max,
+        "aggregates": mesh.metadata["n_aggregates"],
+        "particles": c["particles"],
+        "tets": c["tets"],
+        "facets": c["facets"],
+        "flow_elements": c["flow_elements"],
+        "seconds": round(seconds, 3),
+    }
 
 
 def import_decks() -> list[dict]:
@@ -62,12 +69,23 @@ def import_decks() -> list[dict]:
         mesh = decks.import_deck(path, tets=tets)
         seconds = time.perf_counter() - t0
         c = mesh.counts
-        rows.append({"deck": rel, "tets_from": tets, "particles": c["particles"],
-                     "tets": c["tets"], "facets": c["facets"],
-                     "flow_elements": c["flow_elements"], "seconds": round(seconds, 3)})
-        print(f"deck {rel} (tets: {tets}): {c['particles']:6d} particles, {c['tets']:7d} tets, "
-              f"{c['facets']:8d} facets, {c['flow_elements']:7d} flow elements, "
-              f"{seconds:7.2f} s", flush=True)
+        rows.append(
+            {
+                "deck": rel,
+                "tets_from": tets,
+                "particles": c["particles"],
+                "tets": c["tets"],
+                "facets": c["facets"],
+                "flow_elements": c["flow_elements"],
+                "seconds": round(seconds, 3),
+            }
+        )
+        print(
+            f"deck {rel} (tets: {tets}): {c['particles']:6d} particles, {c['tets']:7d} tets, "
+            f"{c['facets']:8d} facets, {c['flow_elements']:7d} flow elements, "
+            f"{seconds:7.2f} s",
+            flush=True,
+        )
     return rows
 
 
@@ -77,12 +95,23 @@ def main() -> None:
     for d_min, d_max in SIZES:
         r = run(d_min, d_max)
         rows.append(r)
-        print(f"d = {1e3 * d_min:4.0f}..{1e3 * d_max:4.0f} mm: {r['aggregates']:6d} aggregates, "
-              f"{r['particles']:6d} particles, {r['tets']:7d} tets, {r['facets']:8d} facets, "
-              f"{r['flow_elements']:7d} flow elements, {r['seconds']:7.2f} s", flush=True)
+        print(
+            f"d = {1e3 * d_min:4.0f}..{1e3 * d_max:4.0f} mm: {r['aggregates']:6d} aggregates, "
+            f"{r['particles']:6d} particles, {r['tets']:7d} tets, {r['facets']:8d} facets, "
+            f"{r['flow_elements']:7d} flow elements, {r['seconds']:7.2f} s",
+            flush=True,
+        )
     deck_rows = import_decks()
-    print(json.dumps({"benchmark": "mesh_gen", "specimen": "prism 0.1 x 0.1 x 0.5 m",
-                      "runs": rows, "decks": deck_rows}))
+    print(
+        json.dumps(
+            {
+                "benchmark": "mesh_gen",
+                "specimen": "prism 0.1 x 0.1 x 0.5 m",
+                "runs": rows,
+                "decks": deck_rows,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -25,11 +25,16 @@ REPO = Path(__file__).resolve().parent.parent
 def scale_case(d_min: float, n_sync: int, t_sim: float) -> str:
     t = (REPO / "cases" / "terzaghi_mode1.toml").read_text()
     t = t[: t.index("[sweep]")]
-    t = t.replace("d_min = 0.010", f"d_min = {d_min:g}").replace("d_max = 0.020",
-                                                                  f"d_max = {2 * d_min:g}")
+    t = t.replace("d_min = 0.010", f"d_min = {d_min:g}").replace(
+        "d_max = 0.020", f"d_max = {2 * d_min:g}"
+    )
     t = t.replace('name = "terzaghi_mode1"', 'name = "scale"')
-    t = re.sub(r"(?m)^(scheme|acceleration|tol|max_iterations|reuse|relaxation"
-               r"|on_max_iterations|stabilization)\s*=.*\n", "", t)
+    t = re.sub(
+        r"(?m)^(scheme|acceleration|tol|max_iterations|reuse|relaxation"
+        r"|on_max_iterations|stabilization)\s*=.*\n",
+        "",
+        t,
+    )
     t = re.sub(r"(?m)^t_sim\s*=.*$", f"t_sim = {t_sim:g}", t)
     t = re.sub(r"(?m)^n_sync\s*=.*$", f"n_sync = {n_sync}", t)
     t = re.sub(r"(?m)^output_times\s*=.*$", f"output_times = [{t_sim:g}]", t)
@@ -37,7 +42,7 @@ def scale_case(d_min: float, n_sync: int, t_sim: float) -> str:
     t = t.replace("[coupling]\n", '[coupling]\nscheme = "jacobi"\n', 1)
     i = t.index("[post]")
     j = t.find("\n[", i + 1)
-    return t[:i] + (t[j + 1:] if j > 0 else "")
+    return t[:i] + (t[j + 1 :] if j > 0 else "")
 
 
 def main(argv=None) -> int:

@@ -64,25 +64,35 @@ def drained_factor(path: str) -> tuple[float, Setup]:
         u.append(-float(s.state.u[top, 2].mean()))
     H = setup.constants.oedometric_modulus
     f = u[-1] / (t_star * L / H)
-    print(f"{path}: mechanics alone, drained settlement {u[-1] * 1e6:.3f} um "
-          f"(change over the last ms {abs(u[1] / u[0] - 1):.1e}), t* L / H = "
-          f"{t_star * L / H * 1e6:.3f} um: f = {f:.4f}")
+    print(
+        f"{path}: mechanics alone, drained settlement {u[-1] * 1e6:.3f} um "
+        f"(change over the last ms {abs(u[1] / u[0] - 1):.1e}), t* L / H = "
+        f"{t_star * L / H * 1e6:.3f} um: f = {f:.4f}"
+    )
     return f, setup
 
 
 def against_run(run_dir: str, f: float, setup: Setup) -> None:
     e = json.loads((Path(run_dir) / "errors.json").read_text())
     c0 = setup.constants  # E(E0, alpha) scales with E0 at fixed nu(alpha)
-    for label, c in (("E0 (Table 1)", c0),
-                     (f"E0 / {f:.4f} (measured)", dataclasses.replace(c0, E=c0.E / f))):
+    for label, c in (
+        ("E0 (Table 1)", c0),
+        (f"E0 / {f:.4f} (measured)", dataclasses.replace(c0, E=c0.E / f)),
+    ):
         errs = []
         for t in e["times"]:
-            ref = float(terzaghi_settlement(t["time_s"], c, mode=1, load=setup.load,
-                                            L=e["L_m"], rise_time=setup.rise_time))
+            ref = float(
+                terzaghi_settlement(
+                    t["time_s"], c, mode=1, load=setup.load, L=e["L_m"], rise_time=setup.rise_time
+                )
+            )
             errs.append(100.0 * (t["settlement_m"] / ref - 1.0))
-        print(f"{run_dir}: settlement error vs the reference with {label}: "
-              + ", ".join(f"{x:+.2f}" for x in errs) + " % at t/t_sim = "
-              + ", ".join(f"{t['fraction']:g}" for t in e["times"]))
+        print(
+            f"{run_dir}: settlement error vs the reference with {label}: "
+            + ", ".join(f"{x:+.2f}" for x in errs)
+            + " % at t/t_sim = "
+            + ", ".join(f"{t['fraction']:g}" for t in e["times"])
+        )
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ def solve(mode: int, dt: float = 200.0) -> dict[float, np.ndarray]:
     for i in range(1, N):
         A[i, i - 1] = A[i, i + 1] = mob / dz**2
         A[i, i] = -2.0 * mob / dz**2
-    A[N, N - 1], A[N, N] = 2.0 * mob / dz**2, -2.0 * mob / dz**2   # impervious base
+    A[N, N - 1], A[N, N] = 2.0 * mob / dz**2, -2.0 * mob / dz**2  # impervious base
     lhs = S * np.eye(N + 1) - 0.5 * dt * A
     rhs_m = S * np.eye(N + 1) + 0.5 * dt * A
     lhs[0] = 0.0
@@ -67,6 +67,8 @@ if __name__ == "__main__":
             e = (b * p + sig) / H
             u = -np.array([np.trapezoid(e[i:], z[i:]) for i in range(N + 1)])
             ua = terzaghi_displacement(z, tt, c, mode=mode, load=LOAD, L=L, rise_time=T_R)
-            print(f"mode {mode} t = {tt:9.0f} s: max|p - p_ref| / load = "
-                  f"{np.abs(p - pa).max() / LOAD:.1e}, max|u - u_ref| / |u_ref(0)| = "
-                  f"{np.abs(u - ua).max() / abs(ua[0]):.1e}")
+            print(
+                f"mode {mode} t = {tt:9.0f} s: max|p - p_ref| / load = "
+                f"{np.abs(p - pa).max() / LOAD:.1e}, max|u - u_ref| / |u_ref(0)| = "
+                f"{np.abs(u - ua).max() / abs(ua[0]):.1e}"
+            )

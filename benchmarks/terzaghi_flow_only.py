@@ -49,8 +49,18 @@ def _flow_case(path: str, bcs: list[dict], coupling: dict | None = None) -> Case
 
 
 def main(path: str) -> None:
-    case = _flow_case(path, [{"set": "top", "kind": "pressure", "value": P_STAR,
-                              "history": "ramp", "rise_time": T_RAMP}])
+    case = _flow_case(
+        path,
+        [
+            {
+                "set": "top",
+                "kind": "pressure",
+                "value": P_STAR,
+                "history": "ramp",
+                "rise_time": T_RAMP,
+            }
+        ],
+    )
     mesh, _ = mesh_for_case(case)
     sch = Schedule.from_case(case)
     fs = FlowSolver(case, mesh, None, sch)
@@ -60,24 +70,34 @@ def main(path: str) -> None:
     nt = mesh.tets.n
     z = mesh.particles.coords[:, 2].max() - fs.geom.node_coords[:nt, 2]
     edges = np.linspace(0.0, 0.5, 11)
-    print(f"{path}: {mesh.particles.n} particles, {nt} tets; c = kappa_0 M_b / mu_f = "
-          f"{c.consolidation_coefficient:.4e} m^2/s")
+    print(
+        f"{path}: {mesh.particles.n} particles, {nt} tets; c = kappa_0 M_b / mu_f = "
+        f"{c.consolidation_coefficient:.4e} m^2/s"
+    )
     for k in range(1, sch.n_steps + 1):
         fs.advance_to(sch.time(k))
         if sch.is_output(k):
             tf = sch.time(k) * sch.k_time
-            pa = terzaghi_pressure(np.clip(z, 0, 0.5), tf, c, mode=2, load=P_STAR, L=0.5,
-                                   rise_time=T_RAMP)
+            pa = terzaghi_pressure(
+                np.clip(z, 0, 0.5), tf, c, mode=2, load=P_STAR, L=0.5, rise_time=T_RAMP
+            )
             _, pb, _ = bin_profile(z, np.stack([fs.p[:nt], pa], 1), edges)
             err = np.sqrt(np.mean((pb[:, 0] - pb[:, 1]) ** 2)) / P_STAR
-            print(f"t/t_sim = {sch.time(k) / sch.t_sim:.4f}: rel. L2 {100 * err:.1f}%, base bin "
-                  f"p/p* = {pb[-1, 0] / P_STAR:.3f} (analytical {pb[-1, 1] / P_STAR:.3f})")
+            print(
+                f"t/t_sim = {sch.time(k) / sch.t_sim:.4f}: rel. L2 {100 * err:.1f}%, base bin "
+                f"p/p* = {pb[-1, 0] / P_STAR:.3f} (analytical {pb[-1, 1] / P_STAR:.3f})"
+            )
 
 
 def steady(path: str) -> None:
-    case = _flow_case(path, [{"set": "top", "kind": "pressure", "value": P_STAR},
-                             {"set": "bottom", "kind": "pressure", "value": 0.0}],
-                      {"t_sim": 1.0, "n_sync": 20})
+    case = _flow_case(
+        path,
+        [
+            {"set": "top", "kind": "pressure", "value": P_STAR},
+            {"set": "bottom", "kind": "pressure", "value": 0.0},
+        ],
+        {"t_sim": 1.0, "n_sync": 20},
+    )
     mesh, _ = mesh_for_case(case)
     sch = Schedule.from_case(case)
     fs = FlowSolver(case, mesh, None, sch)
@@ -94,8 +114,10 @@ def steady(path: str) -> None:
     z = fs.geom.node_coords[:nt, 2]
     sel = (z > 0.2 * L) & (z < 0.8 * L)
     slope = np.polyfit(z[sel], fs.p[:nt][sel], 1)[0]
-    print(f"steady: flux / (kappa_0 A p*/(mu_f L)) = {q / q_ref:.3f}; interior conductivity "
-          f"/ kappa_0 = {q / (q_ref * slope / (P_STAR / L)):.3f}")
+    print(
+        f"steady: flux / (kappa_0 A p*/(mu_f L)) = {q / q_ref:.3f}; interior conductivity "
+        f"/ kappa_0 = {q / (q_ref * slope / (P_STAR / L)):.3f}"
+    )
 
 
 if __name__ == "__main__":

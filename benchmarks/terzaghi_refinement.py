@@ -45,10 +45,12 @@ MEASURES = (("pressure_rel_l2", "p"), ("settlement_rel_err", "u_top"))
 def variant_text(mode: int, d_min_mm: float, seeds: list[int]) -> str:
     """The shipped case of ``mode`` at d_min (d_max = 2 d_min), swept over ``seeds``."""
     d = d_min_mm / 1000.0
-    text = writer.edit(CASES[mode].read_text(), {"mesh.aggregates.d_min": d,
-                                                  "mesh.aggregates.d_max": 2.0 * d},
-                       drop=("sweep",))
-    return text.rstrip() + "\n\n[sweep]\n\"mesh.seed\" = [" + ", ".join(map(str, seeds)) + "]\n"
+    text = writer.edit(
+        CASES[mode].read_text(),
+        {"mesh.aggregates.d_min": d, "mesh.aggregates.d_max": 2.0 * d},
+        drop=("sweep",),
+    )
+    return text.rstrip() + '\n\n[sweep]\n"mesh.seed" = [' + ", ".join(map(str, seeds)) + "]\n"
 
 
 def folder(out: Path, mode: int, d_min_mm: float, seeds: list[int]) -> Path:
@@ -71,8 +73,15 @@ def _sweep(case_file: Path, out: Path, env: dict) -> int:
     return code
 
 
-def run(out: Path, dmins: list[float], seeds: list[int], finest_seeds: list[int],
-        modes: list[int], deck: bool, lock: bool) -> int:
+def run(
+    out: Path,
+    dmins: list[float],
+    seeds: list[int],
+    finest_seeds: list[int],
+    modes: list[int],
+    deck: bool,
+    lock: bool,
+) -> int:
     """The sweeps, in the order of ``dmins`` (the smallest gets ``finest_seeds``); with
     ``lock``, each resolution (both modes) is one turn of the shared lock, niced."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg")
@@ -80,10 +89,28 @@ def run(out: Path, dmins: list[float], seeds: list[int], finest_seeds: list[int]
         worst = 0
         groups = ([["--deck-only"]] if deck else []) + [["--dmin", f"{d:g}"] for d in dmins]
         for g in groups:
-            cmd = ["flock", LOCK, "nice", "-n", "5", sys.executable, __file__, "run", "--no-lock",
-                   "--out", str(out), "--seeds", *map(str, seeds), "--finest-seeds",
-                   *map(str, finest_seeds), "--finest", f"{min(dmins):g}",
-                   "--modes", *map(str, modes), *g]
+            cmd = [
+                "flock",
+                LOCK,
+                "nice",
+                "-n",
+                "5",
+                sys.executable,
+                __file__,
+                "run",
+                "--no-lock",
+                "--out",
+                str(out),
+                "--seeds",
+                *map(str, seeds),
+                "--finest-seeds",
+                *map(str, finest_seeds),
+                "--finest",
+                f"{min(dmins):g}",
+                "--modes",
+                *map(str, modes),
+                *g,
+            ]
             print(f"[refinement] {' '.join(cmd)}", flush=True)
             worst = worst or subprocess.call(cmd, env=env, cwd=ROOT)
         return worst
@@ -116,10 +143,17 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--finest-seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--modes", type=int, nargs="+", default=[1, 2])
-    ap.add_argument("--finest", type=float, default=None,
-                    help="d_min [mm] that gets --finest-seeds (default: the smallest --dmin)")
-    ap.add_argument("--deck", action="store_true",
-                    help="also cases/paper_terzaghi.toml (the deck mesh, modes 1 and 2) first")
+    ap.add_argument(
+        "--finest",
+        type=float,
+        default=None,
+        help="d_min [mm] that gets --finest-seeds (default: the smallest --dmin)",
+    )
+    ap.add_argument(
+        "--deck",
+        action="store_true",
+        help="also cases/paper_terzaghi.toml (the deck mesh, modes 1 and 2) first",
+    )
     ap.add_argument("--deck-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--no-lock", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--json", default=None)
@@ -128,8 +162,9 @@ def main() -> None:
     if a.what == "run":
         FINEST[0] = a.finest if a.finest is not None else min(a.dmin)
         dmins = [] if a.deck_only else a.dmin
-        sys.exit(run(out, dmins, a.seeds, a.finest_seeds, a.modes, a.deck or a.deck_only,
-                     not a.no_lock))
+        sys.exit(
+            run(out, dmins, a.seeds, a.finest_seeds, a.modes, a.deck or a.deck_only, not a.no_lock)
+        )
     print(report(out, a.json))
 
 
@@ -198,9 +233,11 @@ def table(found: dict) -> dict:
         for ref in ("affine", "measured"):
             for key, _ in MEASURES:
                 v = np.array([[t[key] for t in e["references"][ref]["times"]] for e in es])
-                row[f"{ref}:{key}"] = {"mean": v.mean(axis=0).tolist(),
-                                       "min": v.min(axis=0).tolist(),
-                                       "max": v.max(axis=0).tolist()}
+                row[f"{ref}:{key}"] = {
+                    "mean": v.mean(axis=0).tolist(),
+                    "min": v.min(axis=0).tolist(),
+                    "max": v.max(axis=0).tolist(),
+                }
     for mode, rows in res.items():
         ds = np.array(sorted(rows, reverse=True))
         rates = {}
@@ -225,8 +262,9 @@ def markdown(res: dict) -> str:
             out.append("|---|---|---|---|" + "---|" * len(fr))
             for d, row in rows.items():
                 a, m = row[f"affine:{key}"]["mean"], row[f"measured:{key}"]["mean"]
-                cells = " | ".join(f"{100 * x:.2f} / {100 * y:.2f}" for x, y in zip(a, m,
-                                                                                    strict=True))
+                cells = " | ".join(
+                    f"{100 * x:.2f} / {100 * y:.2f}" for x, y in zip(a, m, strict=True)
+                )
                 np_, nf = row["particles"], row["facets"]
                 out.append(f"| {d} | {row['seeds']} | {_span(np_)} | {_span(nf)} | {cells} |")
             ra, rm = r["rates"][f"affine:{key}"], r["rates"][f"measured:{key}"]
@@ -246,8 +284,7 @@ def _span(v: list) -> str:
 def report(out: Path, json_file: str | None = None) -> str:
     res = table(collect(out))
     if json_file:
-        Path(json_file).write_text(json.dumps({str(k): v for k, v in res.items()}, indent=1)
-                                   + "\n")
+        Path(json_file).write_text(json.dumps({str(k): v for k, v in res.items()}, indent=1) + "\n")
     return markdown(res)
 
 

@@ -67,8 +67,11 @@ def _role(cmd: str) -> str:
 def _current_dir(out: Path, sweep: bool) -> Path | None:
     if not sweep:
         return out
-    dirs = [d for d in out.iterdir() if d.is_dir() and (d / "case.toml").is_file()] \
-        if out.is_dir() else []
+    dirs = (
+        [d for d in out.iterdir() if d.is_dir() and (d / "case.toml").is_file()]
+        if out.is_dir()
+        else []
+    )
     return max(dirs, key=lambda d: d.stat().st_mtime) if dirs else None
 
 
@@ -78,8 +81,9 @@ def _current_dir(out: Path, sweep: bool) -> Path | None:
 @click.option("--sweep", is_flag=True)
 def main(case_file, out, sweep):
     out = Path(out)
-    cmd = [sys.executable, "-m", "coupler_cli", case_file, "--out", str(out)] + \
-          (["--sweep"] if sweep else [])
+    cmd = [sys.executable, "-m", "coupler_cli", case_file, "--out", str(out)] + (
+        ["--sweep"] if sweep else []
+    )
     proc = subprocess.Popen(cmd, env=dict(os.environ, OPENBLAS_NUM_THREADS="1"))
     peaks: dict[Path, dict] = {}
     while proc.poll() is None:

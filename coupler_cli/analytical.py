@@ -303,7 +303,7 @@ def _kernel_fourier(kind: str, chi: np.ndarray, tau: float, tol: float, weight_t
     """
     m = _fourier_terms(tau, tol)
     lam = m * (math.pi / 2.0)  # (n_terms,)
-    decay = np.exp(-(m * math.pi) ** 2 * tau)
+    decay = np.exp(-((m * math.pi) ** 2) * tau)
     arg = np.multiply.outer(chi, lam)  # (n_chi, n_terms)
     if kind in ("E_sin", "I_sin"):
         shape = np.sin(arg) * (4.0 / (m * math.pi))
@@ -431,8 +431,9 @@ def terzaghi_F2(chi, tau, *, tol: float = SERIES_TOL) -> np.ndarray:
 
 
 def _broadcast_dimensionless(chi, tau):
-    chi_b, tau_b = np.broadcast_arrays(np.asarray(chi, dtype=np.float64),
-                                       np.asarray(tau, dtype=np.float64))
+    chi_b, tau_b = np.broadcast_arrays(
+        np.asarray(chi, dtype=np.float64), np.asarray(tau, dtype=np.float64)
+    )
     if np.any(~np.isfinite(chi_b)) or np.any(chi_b < 0.0) or np.any(chi_b > 1.0):
         raise ValueError("chi = z/L must be finite and in [0, 1]")
     if np.any(~np.isfinite(tau_b)) or np.any(tau_b < 0.0):
@@ -460,7 +461,9 @@ def terzaghi_initial_pressure(constants: PoroelasticConstants, load: float) -> f
 
 def _terzaghi_setup(depth, t, constants, mode, load, L, rise_time, tol):
     if mode not in (1, 2):
-        raise ValueError(f"mode must be 1 (traction t* on top) or 2 (fluid pressure p* on top), got {mode!r}")
+        raise ValueError(
+            f"mode must be 1 (traction t* on top) or 2 (fluid pressure p* on top), got {mode!r}"
+        )
     if not (L > 0.0 and math.isfinite(L)):
         raise ValueError(f"L must be finite and > 0 m, got {L!r}")
     if not (rise_time >= 0.0 and math.isfinite(rise_time)):
@@ -470,8 +473,12 @@ def _terzaghi_setup(depth, t, constants, mode, load, L, rise_time, tol):
     _check_tol(tol)
     c = constants.consolidation_coefficient
     if not c > 0.0:
-        raise ValueError("Terzaghi needs mobility kappa_0/mu_f > 0 (consolidation coefficient c > 0)")
-    z, time = np.broadcast_arrays(np.asarray(depth, dtype=np.float64), np.asarray(t, dtype=np.float64))
+        raise ValueError(
+            "Terzaghi needs mobility kappa_0/mu_f > 0 (consolidation coefficient c > 0)"
+        )
+    z, time = np.broadcast_arrays(
+        np.asarray(depth, dtype=np.float64), np.asarray(t, dtype=np.float64)
+    )
     if np.any(~np.isfinite(z)) or np.any(z < 0.0) or np.any(z > L * (1.0 + 1e-12)):
         raise ValueError(f"depth must be in [0, L] = [0, {L}] m")
     if np.any(~np.isfinite(time)) or np.any(time < 0.0):
@@ -758,8 +765,15 @@ def hollow_cylinder_steady(
     else:
         sigma_z = np.zeros_like(r)
     return HollowCylinderSolution(
-        r=r, pressure=pressure, displacement=u, sigma_r=sigma_r, sigma_theta=sigma_theta,
-        sigma_z=sigma_z, r_i=float(r_i), p_i=float(p_i), E=constants.E,
+        r=r,
+        pressure=pressure,
+        displacement=u,
+        sigma_r=sigma_r,
+        sigma_theta=sigma_theta,
+        sigma_z=sigma_z,
+        r_i=float(r_i),
+        p_i=float(p_i),
+        E=constants.E,
     )
 
 
@@ -796,9 +810,18 @@ def bin_profile(coord, values, edges) -> tuple[np.ndarray, np.ndarray, np.ndarra
     if coord.ndim != 1:
         raise ValueError(f"coord must be 1-D, got shape {coord.shape}")
     if values.shape[:1] != coord.shape or values.ndim not in (1, 2):
-        raise ValueError(f"values must have shape (n,) or (n, k) with n = {coord.size}, got {values.shape}")
-    if edges.ndim != 1 or edges.size < 2 or np.any(np.diff(edges) <= 0.0) or not np.all(np.isfinite(edges)):
-        raise ValueError("edges must be a finite, strictly increasing 1-D array of at least 2 values")
+        raise ValueError(
+            f"values must have shape (n,) or (n, k) with n = {coord.size}, got {values.shape}"
+        )
+    if (
+        edges.ndim != 1
+        or edges.size < 2
+        or np.any(np.diff(edges) <= 0.0)
+        or not np.all(np.isfinite(edges))
+    ):
+        raise ValueError(
+            "edges must be a finite, strictly increasing 1-D array of at least 2 values"
+        )
     n_bins = edges.size - 1
     idx = np.searchsorted(edges, coord, side="right") - 1
     idx[coord == edges[-1]] = n_bins - 1
@@ -810,8 +833,13 @@ def bin_profile(coord, values, edges) -> tuple[np.ndarray, np.ndarray, np.ndarra
         if vals.ndim == 1:
             means = np.bincount(idx, weights=vals, minlength=n_bins) / counts
         else:
-            sums = np.stack([np.bincount(idx, weights=vals[:, j], minlength=n_bins)
-                             for j in range(vals.shape[1])], axis=1)
+            sums = np.stack(
+                [
+                    np.bincount(idx, weights=vals[:, j], minlength=n_bins)
+                    for j in range(vals.shape[1])
+                ],
+                axis=1,
+            )
             means = sums / counts[:, None]
     centers = 0.5 * (edges[:-1] + edges[1:])
     return centers, means, counts

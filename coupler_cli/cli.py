@@ -49,23 +49,42 @@ _log = logging.getLogger(__name__)
 # ---------------------------------------------------------------------- CLI
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("case_file", metavar="CASE", type=click.Path(dir_okay=False))
-@click.option("--out", "out", type=click.Path(file_okay=False), default=None,
-              help="Results folder (default: results/<case name>).")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Results folder (default: results/<case name>).",
+)
 @click.option("--sweep", is_flag=True, help="Run every variant of the case's [sweep] table.")
 @click.option("--mech-module", default=DEFAULT_MODULES["mech"], hidden=True)
 @click.option("--flow-module", default=DEFAULT_MODULES["flow"], hidden=True)
 @click.option("--pythonpath", multiple=True, hidden=True)
-@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), default=None,
-              help="Continue the run in this folder from its last checkpoint "
-                   "([coupling] checkpoint_every).")
-@click.option("--mech-ranks", type=int, default=None, metavar="N",
-              help="Run the mechanics on N MPI ranks (mpiexec -n N; overrides [parallel] "
-                   "mech_ranks; default 1, the serial solver). Needs the mpi extra.")
-@click.option("--check", "check_only", is_flag=True,
-              help="Validate everything and print the plan and its estimated size and cost; "
-                   "run nothing (exit code as a run that would fail: 3 for a bad case).")
-def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, mech_ranks,
-         check_only):
+@click.option(
+    "--resume",
+    "resume_dir",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Continue the run in this folder from its last checkpoint ([coupling] checkpoint_every).",
+)
+@click.option(
+    "--mech-ranks",
+    type=int,
+    default=None,
+    metavar="N",
+    help="Run the mechanics on N MPI ranks (mpiexec -n N; overrides [parallel] "
+    "mech_ranks; default 1, the serial solver). Needs the mpi extra.",
+)
+@click.option(
+    "--check",
+    "check_only",
+    is_flag=True,
+    help="Validate everything and print the plan and its estimated size and cost; "
+    "run nothing (exit code as a run that would fail: 3 for a bad case).",
+)
+def main(
+    case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir, mech_ranks, check_only
+):
     """Run a coupled (or one-way) M-LDPM case: validate, mesh, launch both solvers."""
     log.setup()
     for p in pythonpath:
@@ -95,8 +114,10 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
         sys.exit(EXIT_OK)
     if resume_dir is not None:
         if sweep or (out is not None and Path(out) != Path(resume_dir)):
-            _log.error("error: --resume RUN_DIR is the results folder; do not combine it with "
-                       "--sweep or another --out")
+            _log.error(
+                "error: --resume RUN_DIR is the results folder; do not combine it with "
+                "--sweep or another --out"
+            )
             sys.exit(EXIT_CASE)
         out = resume_dir
     if out is None:
@@ -111,8 +132,14 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
         if sweep:
             code = run_sweep(case, Path(out), modules, pythonpath, mech_ranks=mech_ranks)
         else:
-            code = run_case(case, Path(out), modules, pythonpath,
-                            resume=resume_dir is not None, mech_ranks=mech_ranks)
+            code = run_case(
+                case,
+                Path(out),
+                modules,
+                pythonpath,
+                resume=resume_dir is not None,
+                mech_ranks=mech_ranks,
+            )
     except OSError as exc:  # a full disk outside what run_case reports itself
         _log.error(f"error: {exc.filename or out}: {exc.strerror or exc}")
         code = EXIT_FAILED
@@ -121,4 +148,3 @@ def main(case_file, out, sweep, mech_module, flow_module, pythonpath, resume_dir
 
 if __name__ == "__main__":
     main()
-

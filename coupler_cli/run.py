@@ -125,27 +125,36 @@ def validate(case: Case | CaseConfig, modules: dict, mech_ranks: int | None = No
     roles = ROLES if mode == "two-way" else (mode,)
     for role in ROLES:
         _launch_module(modules[role])
-    ours = [r for r in ROLES if modules[r] == DEFAULT_MODULES[r] and
-            (r in roles or doc.has(r))]
-    sections = ("coupling", "sweep", "mesh", *ours, "post", "parallel",
-                *(n for n in registered() if n not in ORDER))
+    ours = [r for r in ROLES if modules[r] == DEFAULT_MODULES[r] and (r in roles or doc.has(r))]
+    sections = (
+        "coupling",
+        "sweep",
+        "mesh",
+        *ours,
+        "post",
+        "parallel",
+        *(n for n in registered() if n not in ORDER),
+    )
     if not doc.has("mesh") and any(modules[r] == DEFAULT_MODULES[r] for r in roles):
-        raise CaseError(f"{doc.path}: missing section [mesh]; the solvers need a mesh: add "
-                        "[mesh] (geometry = ... or deck = ...; see docs/case-mesh.md)")
+        raise CaseError(
+            f"{doc.path}: missing section [mesh]; the solvers need a mesh: add "
+            "[mesh] (geometry = ... or deck = ...; see docs/case-mesh.md)"
+        )
     for role in ours:
         if role in roles and not doc.has(role):
-            raise CaseError(f"{doc.path}: missing section [{role}]; add it (see "
-                            "docs/case-format.md)")
+            raise CaseError(
+                f"{doc.path}: missing section [{role}]; add it (see docs/case-format.md)"
+            )
     cfg = read_config(doc, sections)
     if cfg.coupling is None:
-        raise CaseError(f"{doc.path}: missing section [coupling]; add it (see "
-                        "docs/case-format.md)")
+        raise CaseError(f"{doc.path}: missing section [coupling]; add it (see docs/case-format.md)")
     ranks, partition = _mech_ranks(cfg, doc.path, mode, modules, mech_ranks, par)
     return Plan(cfg, mode, cfg.coupling, modules, cfg.name, [], ranks, partition)
 
 
-def _mech_ranks(cfg: CaseConfig, path: str, mode: str, modules: dict, option: int | None,
-                par) -> tuple[int, str]:
+def _mech_ranks(
+    cfg: CaseConfig, path: str, mode: str, modules: dict, option: int | None, par
+) -> tuple[int, str]:
     """(ranks, partitioner) of the mechanics: ``--mech-ranks``, else ``[parallel]``, else 1;
     more than one must be runnable (a mechanics role, the real solver, mpi4py here)."""
     sec = cfg.parallel or par.ParallelSettings()
@@ -155,11 +164,15 @@ def _mech_ranks(cfg: CaseConfig, path: str, mode: str, modules: dict, option: in
         raise CaseError(f"{where} = {ranks}: must be in 1..{par.MAX_RANKS}")
     if ranks > 1:
         if mode == "flow":
-            raise CaseError(f'{where} = {ranks}: [case] mode = "flow" runs no mechanics; '
-                            "remove it or run a two-way or mech case")
+            raise CaseError(
+                f'{where} = {ranks}: [case] mode = "flow" runs no mechanics; '
+                "remove it or run a two-way or mech case"
+            )
         if modules["mech"] != DEFAULT_MODULES["mech"]:
-            raise CaseError(f"{where} = {ranks}: the mechanics module {modules['mech']!r} "
-                            "runs on one process only; drop --mech-module or use one rank")
+            raise CaseError(
+                f"{where} = {ranks}: the mechanics module {modules['mech']!r} "
+                "runs on one process only; drop --mech-module or use one rank"
+            )
         par.check_available(ranks, sec.partition, where)
     return ranks, sec.partition
 
@@ -195,21 +208,31 @@ def check_plan(plan: Plan) -> list[str]:
     facets = _FACETS_PER_TET * tets
     need = nodes * MESH_BYTES_PER_NODE * RUN_MEMORY_FACTOR
     have = machine_memory()
-    lines.append(f"mesh (estimate, +-20 %): about {nodes:.3g} particles, {tets:.3g} tets, "
-                 f"{facets:.3g} facets; memory about {need / 1e9:.2g} GB of "
-                 f"{have / 1e9:.3g} GB")
+    lines.append(
+        f"mesh (estimate, +-20 %): about {nodes:.3g} particles, {tets:.3g} tets, "
+        f"{facets:.3g} facets; memory about {need / 1e9:.2g} GB of "
+        f"{have / 1e9:.3g} GB"
+    )
     if plan.mode in ("two-way", "mech") and case.has("mech"):
         ms = case.mech
         mat = ms.material
         c_p = (mat.E0 * max(1.0, mat.k_d, mat.H_c0, mat.H_c1) / mat.rho_s) ** 0.5
-        dt = ms.time.dt or (ms.time.safety_factor / 0.8) * _DT_PER_DMIN_OVER_CP * \
-            params.d_min * ms.time.mass_scale ** 0.5 / c_p
+        dt = (
+            ms.time.dt
+            or (ms.time.safety_factor / 0.8)
+            * _DT_PER_DMIN_OVER_CP
+            * params.d_min
+            * ms.time.mass_scale**0.5
+            / c_p
+        )
         steps = sched.t_sim / dt
         passes = _IMPLICIT_PASSES if sched.scheme == "implicit" else 1.0
         wall = steps * facets * passes / _FACET_RATE
-        lines.append(f"mechanics (estimate, +-50 %): dt about {dt:.3g} s, {steps:.3g} explicit "
-                     f"steps{f' x {passes:g} passes per window' if passes > 1 else ''}, "
-                     f"about {wall:.3g} s of facet loop at {_FACET_RATE:.2g} facet updates/s")
+        lines.append(
+            f"mechanics (estimate, +-50 %): dt about {dt:.3g} s, {steps:.3g} explicit "
+            f"steps{f' x {passes:g} passes per window' if passes > 1 else ''}, "
+            f"about {wall:.3g} s of facet loop at {_FACET_RATE:.2g} facet updates/s"
+        )
     return lines
 
 
@@ -225,20 +248,30 @@ def _mesh(case: CaseConfig, out: Path) -> tuple[Path | None, str, dict]:
     return Path(path), str(getattr(mesh, "fingerprint", "")), counts
 
 
-
 # ---------------------------------------------------------------------- one run
-def _child_command(plan: Plan, role: str, case_file: Path, out: Path, mesh_path: Path | None,
-                   fifo_dir: Path | None, resume_from: int | None) -> list[str]:
+def _child_command(
+    plan: Plan,
+    role: str,
+    case_file: Path,
+    out: Path,
+    mesh_path: Path | None,
+    fifo_dir: Path | None,
+    resume_from: int | None,
+) -> list[str]:
     """argv of one solver: ``python -m MODULE CASE --out ... [--mesh] [--coupled]
     [--resume-from]``; the mechanics on N > 1 ranks under ``mpiexec -n N``."""
     if role == "mech" and plan.mech_ranks > 1:
         from mech_solver.parallel.cli import mpiexec_command
 
-        return mpiexec_command(plan.mech_ranks, str(case_file),
-                               mesh=str(mesh_path) if mesh_path else None, out=str(out),
-                               method=plan.partition,
-                               coupled=str(fifo_dir) if fifo_dir else None,
-                               resume_from=resume_from)
+        return mpiexec_command(
+            plan.mech_ranks,
+            str(case_file),
+            mesh=str(mesh_path) if mesh_path else None,
+            out=str(out),
+            method=plan.partition,
+            coupled=str(fifo_dir) if fifo_dir else None,
+            resume_from=resume_from,
+        )
     cmd = [sys.executable, "-m", plan.modules[role], str(case_file), "--out", str(out)]
     if mesh_path:
         cmd += ["--mesh", str(mesh_path)]
@@ -259,27 +292,44 @@ def resume_point(case: CaseConfig, out: Path) -> int:
 
     old_file = out / "case.toml"
     if not old_file.exists():
-        raise CaseError(f"--resume {out}: no case.toml there, so it is not a run folder of "
-                        "mldpm-run; give the folder the run wrote")
+        raise CaseError(
+            f"--resume {out}: no case.toml there, so it is not a run folder of "
+            "mldpm-run; give the folder the run wrote"
+        )
     old = old_file.read_text()
     new = case.text
     if old != new:
-        diff = [ln for ln in difflib.unified_diff(old.splitlines(), new.splitlines(),
-                                                  "checkpointed", "now", n=0, lineterm="")
-                if ln[:1] in "+-" and ln[:3] not in ("---", "+++")]
-        raise CaseError(f"--resume {out}: the case changed since the checkpoint, refusing to "
-                        "resume (run it into a new --out folder instead); changed lines:\n  "
-                        + "\n  ".join(diff[:20]))
+        diff = [
+            ln
+            for ln in difflib.unified_diff(
+                old.splitlines(), new.splitlines(), "checkpointed", "now", n=0, lineterm=""
+            )
+            if ln[:1] in "+-" and ln[:3] not in ("---", "+++")
+        ]
+        raise CaseError(
+            f"--resume {out}: the case changed since the checkpoint, refusing to "
+            "resume (run it into a new --out folder instead); changed lines:\n  "
+            + "\n  ".join(diff[:20])
+        )
     k = checkpoint.latest_common(out / "checkpoint")
     if k is None:
-        raise CaseError(f"--resume {out}: no complete checkpoint of both solvers in "
-                        f"{out / 'checkpoint'}; a run writes them with [coupling] "
-                        "checkpoint_every = N")
+        raise CaseError(
+            f"--resume {out}: no complete checkpoint of both solvers in "
+            f"{out / 'checkpoint'}; a run writes them with [coupling] "
+            "checkpoint_every = N"
+        )
     return k
 
 
-def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, extra_pythonpath=(),
-             display_stream=None, resume: bool = False, mech_ranks: int | None = None) -> int:
+def run_case(
+    case: Case | CaseConfig,
+    out: Path,
+    modules: dict | None = None,
+    extra_pythonpath=(),
+    display_stream=None,
+    resume: bool = False,
+    mech_ranks: int | None = None,
+) -> int:
     """Run one (already loaded) case into ``out``; return the exit code.
 
     With ``resume`` continue the run in ``out`` from its last common checkpoint; with
@@ -304,11 +354,16 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         _log.error(f"error: {out}: cannot make or lock the results folder: {exc.strerror or exc}")
         return EXIT_FAILED
     summary: dict = {
-        "case": plan.name, "case_path": case.path, "mode": plan.mode,
-        "scheme": plan.schedule.scheme, "n_sync": plan.schedule.n_steps,
-        "t_sim": plan.schedule.t_sim, "k_time": plan.schedule.k_time,
+        "case": plan.name,
+        "case_path": case.path,
+        "mode": plan.mode,
+        "scheme": plan.schedule.scheme,
+        "n_sync": plan.schedule.n_steps,
+        "t_sim": plan.schedule.t_sim,
+        "k_time": plan.schedule.k_time,
         "mech_ranks": plan.mech_ranks,
-        "package_version": package_version(), "git_commit": git_commit(),
+        "package_version": package_version(),
+        "git_commit": git_commit(),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     fifo_dir: Path | None = None
@@ -320,16 +375,24 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         if resume:
             resume_from = resume_point(case, out)
             summary["resumed_from"] = resume_from
-            _log.info(f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
-                      f"(t = {plan.schedule.time(resume_from):g} s)")
+            _log.info(
+                f"mldpm-run: resuming {out} from the checkpoint of sync point {resume_from} "
+                f"(t = {plan.schedule.time(resume_from):g} s)"
+            )
         (out / "case.toml").write_text(case.text)
         clean_stale_fifo_dirs()
-        _log.info(f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}"
-                  + (f"; mechanics on {plan.mech_ranks} MPI ranks ({plan.partition})"
-                     if plan.mech_ranks > 1 else ""))
+        _log.info(
+            f"mldpm-run: case {plan.name!r} ({plan.mode}); {plan.schedule.describe()}"
+            + (
+                f"; mechanics on {plan.mech_ranks} MPI ranks ({plan.partition})"
+                if plan.mech_ranks > 1
+                else ""
+            )
+        )
         mesh_path, mesh_hash, counts = _mesh(case, out)
-        summary.update(mesh_path=str(mesh_path) if mesh_path else None, mesh_hash=mesh_hash,
-                       counts=counts)
+        summary.update(
+            mesh_path=str(mesh_path) if mesh_path else None, mesh_hash=mesh_hash, counts=counts
+        )
         if mesh_path:
             _log.info(f"mesh: {mesh_path} (hash {mesh_hash[:16]}), counts {counts}")
         roles = ROLES if plan.mode == "two-way" else (plan.mode,)
@@ -340,21 +403,26 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         pp = [str(_REPO), *map(str, extra_pythonpath)]
         if env.get("PYTHONPATH"):
             pp.append(env["PYTHONPATH"])
-        env.update(PYTHONPATH=os.pathsep.join(pp), PYTHONUNBUFFERED="1",
-                   OPENBLAS_NUM_THREADS="1", MLDPM_PARENT_PID=str(os.getpid()))
+        env.update(
+            PYTHONPATH=os.pathsep.join(pp),
+            PYTHONUNBUFFERED="1",
+            OPENBLAS_NUM_THREADS="1",
+            MLDPM_PARENT_PID=str(os.getpid()),
+        )
         env[_progress.ENV] = "json"
         case_file = Path(case.path).resolve() if case.path != "<string>" else out / "case.toml"
         with Interrupt() as intr:
             for role in roles:
-                cmd = _child_command(plan, role, case_file, out, mesh_path, fifo_dir,
-                                     resume_from)
+                cmd = _child_command(plan, role, case_file, out, mesh_path, fifo_dir, resume_from)
                 children.append(Child(role, cmd, env, out / f"{role}.log"))
             code = watch(children, plan, intr, display_stream)
     except CaseError as exc:  # found while meshing
         code, summary["error"] = EXIT_CASE, str(exc)
     except MemoryError:
-        summary["error"] = ("out of memory before the solvers started (while meshing); lower "
-                            "[mesh] size or raise [mesh.aggregates] d_min")
+        summary["error"] = (
+            "out of memory before the solvers started (while meshing); lower "
+            "[mesh] size or raise [mesh.aggregates] d_min"
+        )
     except OSError as exc:  # a full disk, a folder we may not write
         summary["error"] = f"{exc.strerror or exc} ({exc.filename or out})"
     except KeyboardInterrupt:
@@ -373,26 +441,39 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
         summary["status"] = EXIT_NAMES.get(code, "error")
         summary["wall"] = time.monotonic() - t0
         summary["processes"] = {
-            c.role: {"exit_code": c.proc.returncode, "pid": c.proc.pid, "wall": c.wall,
-                     "loop_wall": c.summary.get("wall"), "wait": c.summary.get("wait"),
-                     "wait_share": c.summary.get("wait_share"),
-                     "steps": c.summary.get("steps"), "bytes_sent": c.summary.get("bytes_sent"),
-                     "coupling": c.summary.get("coupling"),
-                     "checkpoints": c.summary.get("checkpoints"),
-                     "log": str(c.log_path.name), "command": c.cmd}
+            c.role: {
+                "exit_code": c.proc.returncode,
+                "pid": c.proc.pid,
+                "wall": c.wall,
+                "loop_wall": c.summary.get("wall"),
+                "wait": c.summary.get("wait"),
+                "wait_share": c.summary.get("wait_share"),
+                "steps": c.summary.get("steps"),
+                "bytes_sent": c.summary.get("bytes_sent"),
+                "coupling": c.summary.get("coupling"),
+                "checkpoints": c.summary.get("checkpoints"),
+                "log": str(c.log_path.name),
+                "command": c.cmd,
+            }
             for c in children
         }
         # share of each coupling loop's wall time spent blocked at sync points
-        summary["wait_share"] = {c.role: c.summary.get("wait_share") for c in children
-                                 if c.summary.get("wait_share") is not None}
+        summary["wait_share"] = {
+            c.role: c.summary.get("wait_share")
+            for c in children
+            if c.summary.get("wait_share") is not None
+        }
         try:
             write_atomic(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
         except OSError as exc:  # a full disk: say so; a previous summary stays whole
             _log.error(f"error: cannot write {out / 'summary.json'}: {exc.strerror or exc}")
         lock.unlink(missing_ok=True)
-    shares = [f"{c.role} {100 * c.summary['wait_share']:.1f}% "
-              f"({c.summary.get('wait', 0.0):.2f} of {c.summary.get('wall', 0.0):.2f} s)"
-              for c in children if c.summary.get("wait_share") is not None]
+    shares = [
+        f"{c.role} {100 * c.summary['wait_share']:.1f}% "
+        f"({c.summary.get('wait', 0.0):.2f} of {c.summary.get('wall', 0.0):.2f} s)"
+        for c in children
+        if c.summary.get("wait_share") is not None
+    ]
     if shares and plan.mode == "two-way":
         _log.info("time waiting at sync points: " + ", ".join(shares))
     if code == EXIT_OK and case.has("post"):
@@ -400,9 +481,11 @@ def run_case(case: Case | CaseConfig, out: Path, modules: dict | None = None, ex
             for p in _post.run(case, out):
                 _log.info(f"post: {p}")
         except Exception as exc:  # a failed plot must not hide a finished run
-            _log.info(f"post: failed ({type(exc).__name__}: {exc}); the run's results are intact; "
-                      f"retry with: mldpm-post {out}")
-    _log.info(f"mldpm-run: {summary['status']} (exit {code}) in {summary['wall']:.1f} s; results in {out}")
+            _log.info(
+                f"post: failed ({type(exc).__name__}: {exc}); the run's results are intact; "
+                f"retry with: mldpm-post {out}"
+            )
+    _log.info(
+        f"mldpm-run: {summary['status']} (exit {code}) in {summary['wall']:.1f} s; results in {out}"
+    )
     return code
-
-

@@ -52,8 +52,6 @@ LOCK_NAME = ".mldpm-run.lock"
 PR_SET_PDEATHSIG = 1
 
 
-
-
 _log = logging.getLogger(__name__)
 
 
@@ -90,8 +88,14 @@ class Child:
         self._log = open(log_path, "w", buffering=1)
         self._log.write("$ " + " ".join(cmd) + "\n")
         self.proc = subprocess.Popen(
-            cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-            env=env, preexec_fn=_pdeathsig, start_new_session=True, close_fds=True,
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            env=env,
+            preexec_fn=_pdeathsig,
+            start_new_session=True,
+            close_fds=True,
         )
         self._thread = threading.Thread(target=self._pump, name=f"pump-{role}", daemon=True)
         self._thread.start()
@@ -102,13 +106,13 @@ class Child:
             line = raw.decode("utf-8", "replace").rstrip("\n")
             if line.startswith(_progress.PREFIX):
                 try:
-                    self.progress = json.loads(line[len(_progress.PREFIX):])
+                    self.progress = json.loads(line[len(_progress.PREFIX) :])
                 except ValueError:
                     pass
                 continue
             if line.startswith(_progress.EVENT_PREFIX):
                 try:
-                    ev = json.loads(line[len(_progress.EVENT_PREFIX):])
+                    ev = json.loads(line[len(_progress.EVENT_PREFIX) :])
                 except ValueError:
                     ev = {}
                 kind = ev.get("event")
@@ -190,8 +194,10 @@ def mpi_rank_failure(lines: list[str]) -> str | None:
 
     pid = (field("=   PID ") or "?").split()[0]
     how = field("EXIT STRING:") or f"exit code {field('EXIT CODE:') or '?'}"
-    return (f"an MPI rank of the mechanics (pid {pid}) ended: {how}; mpiexec ended the "
-            "other ranks (its report is in mech.log)")
+    return (
+        f"an MPI rank of the mechanics (pid {pid}) ended: {how}; mpiexec ended the "
+        "other ranks (its report is in mech.log)"
+    )
 
 
 def _describe_rc(rc: int | None) -> str:
@@ -372,7 +378,6 @@ def clean_stale_fifo_dirs(parent: str | None = None) -> int:
     return n
 
 
-
 # ---------------------------------------------------------------------- signals
 class Interrupt:
     """SIGINT/SIGTERM to the orchestrator: remember, forward, do not raise."""
@@ -398,7 +403,6 @@ class Interrupt:
             signal.signal(s, h)
 
 
-
 # ---------------------------------------------------------------------- watch
 def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
     disp = Display(plan.schedule.n_steps, display_stream)
@@ -412,8 +416,10 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
         if intr.signum is not None and interrupted_at is None:
             interrupted_at = time.monotonic()
             disp.done()
-            _log.info(f"mldpm-run: {signal.Signals(intr.signum).name} received, stopping "
-                      + " and ".join(c.role for c in children if c.poll() is None))
+            _log.info(
+                f"mldpm-run: {signal.Signals(intr.signum).name} received, stopping "
+                + " and ".join(c.role for c in children if c.poll() is None)
+            )
             # with checkpoints on, SIGTERM: each solver ends its window and checkpoints
             # it (ipc.runner.StopRequest); else SIGINT stops them at once
             stop_sig = signal.SIGTERM if plan.schedule.checkpoint_every else signal.SIGINT
@@ -432,8 +438,10 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
             for c in children:  # a peer that timed out waiting for a stopped solver
                 if c.poll() is None and _is_stopped(c.proc.pid):
                     c.was_stopped = True
-                    _log.info(f"mldpm-run: the {c.role} solver is stopped (SIGSTOP?): it sent "
-                              "nothing, so its peer timed out")
+                    _log.info(
+                        f"mldpm-run: the {c.role} solver is stopped (SIGSTOP?): it sent "
+                        "nothing, so its peer timed out"
+                    )
                     bad = [c, *bad]
             failed = _culprit(bad)
             disp.done()
@@ -443,8 +451,10 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
                 time.sleep(0.05)
             for c in children:
                 if c.poll() is None:
-                    _log.info(f"mldpm-run: {failed.role} failed ({_describe_rc(failed.proc.returncode)}); "
-                              f"stopping {c.role}")
+                    _log.info(
+                        f"mldpm-run: {failed.role} failed ({_describe_rc(failed.proc.returncode)}); "
+                        f"stopping {c.role}"
+                    )
                     c.stop(signal.SIGTERM, GRACE)
             continue
         if any(rc == 0 for rc in rcs.values()):
@@ -453,7 +463,9 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
             if time.monotonic() - done_at > plan.schedule.timeouts.io + GRACE:
                 for c in children:
                     if c.poll() is None:
-                        _log.info(f"mldpm-run: {c.role} did not end after its peer finished; stopping it")
+                        _log.info(
+                            f"mldpm-run: {c.role} did not end after its peer finished; stopping it"
+                        )
                         c.stop(signal.SIGTERM, GRACE)
     disp.update(children, force=True)
     disp.done()
@@ -461,16 +473,20 @@ def watch(children: list[Child], plan, intr: Interrupt, display_stream) -> int:
         c._thread.join(2.0)
     rcs = {c.role: c.proc.returncode for c in children}
     if interrupted_at is not None:
-        _log.info("mldpm-run: interrupted; " + ", ".join(
-            f"{r} {_describe_rc(rc)}" for r, rc in rcs.items()))
+        _log.info(
+            "mldpm-run: interrupted; "
+            + ", ".join(f"{r} {_describe_rc(rc)}" for r, rc in rcs.items())
+        )
         return EXIT_INTERRUPT
     bad = [c for c in children if c.proc.returncode != 0]
     if not bad:
         return EXIT_OK
     # judged on all exits: the first one seen may be a peer reporting the culprit's abort
     failed = _culprit(bad)
-    _log.error(f"mldpm-run: the {failed.role} solver failed ({_describe_rc(failed.proc.returncode)}); "
-               f"its last error:\n  " + failed.last_error().replace("\n", "\n  "))
+    _log.error(
+        f"mldpm-run: the {failed.role} solver failed ({_describe_rc(failed.proc.returncode)}); "
+        f"its last error:\n  " + failed.last_error().replace("\n", "\n  ")
+    )
     for c in children:
         if c is not failed:
             said = ""
@@ -485,11 +501,18 @@ def _culprit(bad: list[Child]) -> Child:
     """Of the children that failed, the one that caused it: one that was stopped
     (SIGSTOP) while its peer timed out waiting, else one killed by a signal or
     failing on its own, rather than one reporting its lost or aborting peer."""
+
     def rank(c: Child):
         rc = c.proc.returncode
-        secondary = rc in (EXIT_LOST_PEER, EXIT_PEER_ABORT, EXIT_INTERRUPT, -signal.SIGTERM,
-                           EXIT_TIMEOUT)
+        secondary = rc in (
+            EXIT_LOST_PEER,
+            EXIT_PEER_ABORT,
+            EXIT_INTERRUPT,
+            -signal.SIGTERM,
+            EXIT_TIMEOUT,
+        )
         return (not c.was_stopped, secondary, c.t_end or 0.0)
+
     return sorted(bad, key=rank)[0]
 
 
@@ -499,6 +522,4 @@ def _is_stopped(pid: int) -> bool:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return False
-    return stat[stat.rindex(")") + 2:].startswith(("T", "t"))
-
-
+    return stat[stat.rindex(")") + 2 :].startswith(("T", "t"))

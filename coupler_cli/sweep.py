@@ -22,14 +22,11 @@ from .run import DEFAULT_MODULES, run_case, validate
 _log = logging.getLogger(__name__)
 
 
-
-
 def sweep_variants(case: Case | CaseConfig) -> list[tuple[dict, Case]]:
     """[(values, variant document)] of the case's ``[sweep]`` table
     (:func:`mldpm_case.read_sweep`)."""
     doc = case if isinstance(case, Case) else Case.from_text(case.text, case.path)
-    return [(dict(v.values), Case.from_text(v.text, doc.path))
-            for v in read_sweep(doc).variants]
+    return [(dict(v.values), Case.from_text(v.text, doc.path)) for v in read_sweep(doc).variants]
 
 
 def _variant_name(values: dict) -> str:
@@ -37,8 +34,13 @@ def _variant_name(values: dict) -> str:
     return "".join(c if c.isalnum() or c in "._=,-+" else "_" for c in s)
 
 
-def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpath=(),
-              mech_ranks: int | None = None) -> int:
+def run_sweep(
+    case: Case,
+    out: Path,
+    modules: dict | None = None,
+    extra_pythonpath=(),
+    mech_ranks: int | None = None,
+) -> int:
     try:
         read_common(case)
         variants = sweep_variants(case)
@@ -55,8 +57,9 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
         path = sub / "case.toml"
         path.write_text(text)
         try:
-            vcase = validate(Case.from_text(text, str(path)),
-                             {**DEFAULT_MODULES, **(modules or {})}, mech_ranks).case
+            vcase = validate(
+                Case.from_text(text, str(path)), {**DEFAULT_MODULES, **(modules or {})}, mech_ranks
+            ).case
         except CaseError as exc:
             _log.error(f"error: variant {values}: {exc}")
             return EXIT_CASE
@@ -76,14 +79,16 @@ def run_sweep(case: Case, out: Path, modules: dict | None = None, extra_pythonpa
     done = [r for r in results if r["exit_code"] == EXIT_OK]
     if done and case.has("post"):
         if len(done) < len(results):
-            _log.info(f"post: {len(results) - len(done)} of {len(results)} variants failed; "
-                      "post-processing the others")
+            _log.info(
+                f"post: {len(results) - len(done)} of {len(results)} variants failed; "
+                "post-processing the others"
+            )
         try:
             for p in _post.run_sweep(case, out, done):
                 _log.info(f"post: {p}")
         except Exception as exc:  # a failed plot must not hide finished runs
-            _log.info(f"post: failed ({type(exc).__name__}: {exc}); the runs' results are intact; "
-                      f"retry with: mldpm-post {out}")
+            _log.info(
+                f"post: failed ({type(exc).__name__}: {exc}); the runs' results are intact; "
+                f"retry with: mldpm-post {out}"
+            )
     return worst
-
-

@@ -149,14 +149,30 @@ def build_pattern(geom: FlowGeometry, status: np.ndarray) -> Pattern:
     indices = np.ascontiguousarray(uniq % n, dtype=np.int64)
     # int32 indices where they fit keep scipy from copying on every product
     itype = np.int32 if max(indices.size, n) < 2**31 - 1 else np.int64
-    return Pattern(status=status, free_nodes=free_nodes, active=active, pos=pos,
-                   indptr=indptr.astype(itype), indices=indices.astype(itype))
+    return Pattern(
+        status=status,
+        free_nodes=free_nodes,
+        active=active,
+        pos=pos,
+        indptr=indptr.astype(itype),
+        indices=indices.astype(itype),
+    )
 
 
 # --------------------------------------------------------------------- cracks
 @njit(**NJIT)
-def _crack_state(facets, facet_length, facet_area, opening, g, one_sided, series_mode,
-                 boundary_layer, crack_volume, crack_cond):
+def _crack_state(
+    facets,
+    facet_length,
+    facet_area,
+    opening,
+    g,
+    one_sided,
+    series_mode,
+    boundary_layer,
+    crack_volume,
+    crack_cond,
+):
     ne = facets.shape[0]
     for e in range(ne):
         if boundary_layer == 1 and one_sided[e]:
@@ -175,14 +191,25 @@ def _crack_state(facets, facet_length, facet_area, opening, g, one_sided, series
                     d[j] = positive_opening(opening[f])
                     vc += facet_area[f] * d[j]
             crack_volume[e, s] = vc
-            ic[s] = side_conductance(facet_length[e, s, 0], facet_length[e, s, 1],
-                                     facet_length[e, s, 2], d[0], d[1], d[2])
-        crack_cond[e] = crack_conductance_area(ic[0], ic[1], g[e, 0], g[e, 1],
-                                               one_sided[e], series_mode)
+            ic[s] = side_conductance(
+                facet_length[e, s, 0],
+                facet_length[e, s, 1],
+                facet_length[e, s, 2],
+                d[0],
+                d[1],
+                d[2],
+            )
+        crack_cond[e] = crack_conductance_area(
+            ic[0], ic[1], g[e, 0], g[e, 1], one_sided[e], series_mode
+        )
 
 
-def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0,
-                boundary_layer: int = BOUNDARY_LAYER_COUPLED) -> tuple[np.ndarray, np.ndarray]:
+def crack_state(
+    geom: FlowGeometry,
+    opening: np.ndarray,
+    series_mode: int = 0,
+    boundary_layer: int = BOUNDARY_LAYER_COUPLED,
+) -> tuple[np.ndarray, np.ndarray]:
     """Crack volumes and conductances of every element for given facet openings.
 
     Parameters
@@ -207,8 +234,18 @@ def crack_state(geom: FlowGeometry, opening: np.ndarray, series_mode: int = 0,
         raise ValueError(f"opening must have shape ({geom.n_facets},), got {opening.shape}")
     vc = np.zeros((geom.n_elements, 2))
     kc = np.zeros(geom.n_elements)
-    _crack_state(geom.facets, geom.facet_length, geom.facet_area, opening, geom.g,
-                 geom.one_sided, int(series_mode), int(boundary_layer), vc, kc)
+    _crack_state(
+        geom.facets,
+        geom.facet_length,
+        geom.facet_area,
+        opening,
+        geom.g,
+        geom.one_sided,
+        int(series_mode),
+        int(boundary_layer),
+        vc,
+        kc,
+    )
     return vc, kc
 
 
@@ -373,11 +410,16 @@ def _assemble(lat, step, params, inv_dt, symmetric, p, out):
         j21 = 0.0
         j22 = 0.0
         if variant == 0:
-            s1 = ((uncracked_capacity(V1, inv_M_b) + crack_capacity(vc_old[e, 0], inv_K_f)) * dp1
-                  + strain1
-                  + crack_opening_storage(r1, vc_new[e, 0], vc_old[e, 0]))
-            s2 = ((uncracked_capacity(V2, inv_M_b) + crack_capacity(vc_old[e, 1], inv_K_f)) * dp2
-                  + b * V2 * dev2 + crack_opening_storage(r2, vc_new[e, 1], vc_old[e, 1]))
+            s1 = (
+                (uncracked_capacity(V1, inv_M_b) + crack_capacity(vc_old[e, 0], inv_K_f)) * dp1
+                + strain1
+                + crack_opening_storage(r1, vc_new[e, 0], vc_old[e, 0])
+            )
+            s2 = (
+                (uncracked_capacity(V2, inv_M_b) + crack_capacity(vc_old[e, 1], inv_K_f)) * dp2
+                + b * V2 * dev2
+                + crack_opening_storage(r2, vc_new[e, 1], vc_old[e, 1])
+            )
             if crack_once:
                 s1 -= crack_strain_overlap(b, vc_new[e, 0], vc_old[e, 0])
                 s2 -= crack_strain_overlap(b, vc_new[e, 1], vc_old[e, 1])
@@ -511,9 +553,16 @@ class KernelParams(NamedTuple):
     crack_storage: int = CRACK_STORAGE_ADDED
 
 
-def assemble(geom: FlowGeometry, pattern: Pattern, params: KernelParams, step: StepInputs,
-             p: np.ndarray, symmetric: bool, out: dict | None = None,
-             area: np.ndarray | None = None) -> dict:
+def assemble(
+    geom: FlowGeometry,
+    pattern: Pattern,
+    params: KernelParams,
+    step: StepInputs,
+    p: np.ndarray,
+    symmetric: bool,
+    out: dict | None = None,
+    area: np.ndarray | None = None,
+) -> dict:
     """Residual, Jacobian values, element fluxes and node storage at pressures ``p``.
 
     Returns a dict with ``residual`` (n_nodes,) [m^3/s], ``data`` (nnz,) Jacobian
@@ -526,18 +575,33 @@ def assemble(geom: FlowGeometry, pattern: Pattern, params: KernelParams, step: S
     ``kappa_0 A / (mu_f l)``; default ``geom.area``, the projected area of Eq. 17.
     """
     if out is None:
-        out = {"residual": np.zeros(geom.n_nodes), "data": np.zeros(pattern.nnz),
-               "flux": np.zeros(geom.n_elements), "storage": np.zeros(geom.n_nodes),
-               "magnitude": np.zeros(geom.n_nodes)}
+        out = {
+            "residual": np.zeros(geom.n_nodes),
+            "data": np.zeros(pattern.nnz),
+            "flux": np.zeros(geom.n_elements),
+            "storage": np.zeros(geom.n_nodes),
+            "magnitude": np.zeros(geom.n_nodes),
+        }
     if p.shape != (geom.n_nodes,) or step.ev_new.shape != (geom.n_tets,):
         raise ValueError("pressure or strain arrays of the wrong length")
     if area is None:
         area = geom.area
-    _assemble(LatticeArrays(geom.nodes, pattern.active, pattern.pos, area, geom.length, geom.g,
-                            geom.volume, int(geom.n_tets)),
-              StepArrays(step.vc_old, step.vc_new, step.crack_cond, step.p_old, step.ev_old,
-                         step.ev_new),
-              params, 1.0 / step.dt, bool(symmetric),
-              p, Outputs(out["residual"], out["data"], out["flux"], out["storage"],
-                         out["magnitude"]))
+    _assemble(
+        LatticeArrays(
+            geom.nodes,
+            pattern.active,
+            pattern.pos,
+            area,
+            geom.length,
+            geom.g,
+            geom.volume,
+            int(geom.n_tets),
+        ),
+        StepArrays(step.vc_old, step.vc_new, step.crack_cond, step.p_old, step.ev_old, step.ev_new),
+        params,
+        1.0 / step.dt,
+        bool(symmetric),
+        p,
+        Outputs(out["residual"], out["data"], out["flux"], out["storage"], out["magnitude"]),
+    )
     return out

@@ -53,7 +53,7 @@ JACOBIANS = ("auto", "exact", "symmetric")
 CONDUCTANCE_AREAS = ("projected", "face", "orthogonal")
 
 PRESSURE_TYPICAL = (1e-6, 1e10)  # [Pa]
-FLUX_TYPICAL = (1e-20, 1e2)      # [m/s]
+FLUX_TYPICAL = (1e-20, 1e2)  # [m/s]
 
 
 @dataclass(frozen=True)
@@ -127,7 +127,9 @@ class FlowConfig:
     cg_max_iter: int = 10_000
     newton: NewtonSettings = NewtonSettings()
     bcs: tuple = ()
-    opening: PrescribedField = field(default_factory=lambda: PrescribedField("crack_opening_normal"))
+    opening: PrescribedField = field(
+        default_factory=lambda: PrescribedField("crack_opening_normal")
+    )
     strain: PrescribedField = field(default_factory=lambda: PrescribedField("volumetric_strain"))
 
 
@@ -177,8 +179,9 @@ def read_prescribed(sec: Section, name: str, unit: str, typical: tuple) -> Presc
         hist = History.constant(sec.get_float("value", typical=typical, unit=unit))
         out = PrescribedField(name, kind, history=hist, where=where, key=key)
     elif kind == "table":
-        out = PrescribedField(name, kind, history=read_table(sec, unit, typical), where=where,
-                              key=key)
+        out = PrescribedField(
+            name, kind, history=read_table(sec, unit, typical), where=where, key=key
+        )
     else:
         path = sec.get_path("path")
         if path.suffix not in (".npy", ".h5", ".hdf5"):
@@ -191,8 +194,9 @@ def read_prescribed(sec: Section, name: str, unit: str, typical: tuple) -> Presc
         scale = None
         if sec.has("times"):
             scale = read_table(sec, "", None, value_key="scale")
-        out = PrescribedField(name, "file", history=scale, path=path, dataset=dataset,
-                              where=where, key=key)
+        out = PrescribedField(
+            name, "file", history=scale, path=path, dataset=dataset, where=where, key=key
+        )
     sec.reject_unknown()
     if where is not None and not where.is_file():
         raise sec.error("where", f"file {where} not found")
@@ -216,13 +220,16 @@ def check_prescribed_sizes(case: CaseConfig, pf: PrescribedField, n: int, what: 
         try:
             arr = load_array(pf.path, pf.dataset)
         except KeyError:
-            raise CaseError(f"{case.path}: {pf.key} dataset: {pf.dataset!r} not in "
-                            f"{pf.path}") from None
+            raise CaseError(
+                f"{case.path}: {pf.key} dataset: {pf.dataset!r} not in {pf.path}"
+            ) from None
         except (OSError, ValueError) as exc:
             raise CaseError(f"{case.path}: {pf.key} path: cannot read {pf.path}: {exc}") from None
         if arr.ndim != 1 or arr.shape[0] != n:
-            raise CaseError(f"{case.path}: {pf.key} path: {pf.path.name} holds shape "
-                            f"{arr.shape}, the mesh needs ({n},) (one value per {what})")
+            raise CaseError(
+                f"{case.path}: {pf.key} path: {pf.path.name} holds shape "
+                f"{arr.shape}, the mesh needs ({n},) (one value per {what})"
+            )
         if not np.all(np.isfinite(arr)):
             raise CaseError(f"{case.path}: {pf.key} path: {pf.path.name} has non-finite values")
     if pf.where is not None:
@@ -232,12 +239,18 @@ def check_prescribed_sizes(case: CaseConfig, pf: PrescribedField, n: int, what: 
             raise CaseError(f"{case.path}: {pf.key} where: cannot read {pf.where}: {exc}") from None
         if idx.dtype == np.bool_:
             if idx.shape != (n,):
-                raise CaseError(f"{case.path}: {pf.key} where: mask of shape {idx.shape}, the "
-                                f"mesh needs ({n},)")
-        elif not np.issubdtype(idx.dtype, np.integer) or idx.ndim != 1 or (
-                idx.size and (idx.min() < 0 or idx.max() >= n)):
-            raise CaseError(f"{case.path}: {pf.key} where: must be a bool mask or 1-D "
-                            f"{what} indices in [0, {n})")
+                raise CaseError(
+                    f"{case.path}: {pf.key} where: mask of shape {idx.shape}, the mesh needs ({n},)"
+                )
+        elif (
+            not np.issubdtype(idx.dtype, np.integer)
+            or idx.ndim != 1
+            or (idx.size and (idx.min() < 0 or idx.max() >= n))
+        ):
+            raise CaseError(
+                f"{case.path}: {pf.key} where: must be a bool mask or 1-D "
+                f"{what} indices in [0, {n})"
+            )
 
 
 def _counts(mesh) -> tuple[int, int]:
@@ -262,8 +275,10 @@ def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
     cond_area = top.get_str("conductance_area", "projected", choices=CONDUCTANCE_AREAS)
     boundary_layer = top.get_str("boundary_layer", "coupled", choices=tuple(BOUNDARY_LAYERS))
     crack_storage = top.get_str("crack_storage", "added", choices=tuple(CRACK_STORAGES))
-    mat = read_material(top.subsection("material", required=True),
-                        biot_of(case, required_by="the flow solver (storage, Eq. 21)"))
+    mat = read_material(
+        top.subsection("material", required=True),
+        biot_of(case, required_by="the flow solver (storage, Eq. 21)"),
+    )
     ini = top.subsection("initial")
     p_init = ini.get_float("p", mat.p_0, typical=PRESSURE_TYPICAL, unit="Pa")
     ini.reject_unknown()
@@ -271,20 +286,28 @@ def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
     tsec = top.subsection("time")
     if tsec.has("dt") and tsec.has("n_substeps"):
         raise tsec.error("n_substeps", "give either dt or n_substeps, not both")
-    dt = tsec.get_float("dt", min_exclusive=0.0, typical=(1e-12, 1e13), unit="s") if tsec.has("dt") else None
+    dt = (
+        tsec.get_float("dt", min_exclusive=0.0, typical=(1e-12, 1e13), unit="s")
+        if tsec.has("dt")
+        else None
+    )
     n_sub = tsec.get_int("n_substeps", 1, min=1)
     tsec.reject_unknown()
 
     ssec = top.subsection("solver")
     linear = ssec.get_str("linear", "auto", choices=("auto",) + BACKENDS)
     if linear == "cg-amg" and pyamg is None:
-        raise ssec.error("linear", "\"cg-amg\" needs the pyamg package; install it or use "
-                         "\"cg-jacobi\"")
+        raise ssec.error(
+            "linear", '"cg-amg" needs the pyamg package; install it or use "cg-jacobi"'
+        )
     jacobian = ssec.get_str("jacobian", "auto", choices=JACOBIANS)
     if jacobian == "exact" and linear.startswith("cg") and not math.isinf(mat.K_f):
-        raise ssec.error("jacobian", f"\"exact\" is not symmetric for a compressible fluid "
-                         f"and {linear!r} needs a symmetric matrix; use \"symmetric\" or "
-                         "linear = \"direct\"")
+        raise ssec.error(
+            "jacobian",
+            f'"exact" is not symmetric for a compressible fluid '
+            f'and {linear!r} needs a symmetric matrix; use "symmetric" or '
+            'linear = "direct"',
+        )
     newton = NewtonSettings(
         rtol=ssec.get_float("newton_rtol", 1e-8, min_exclusive=0.0, max=1e-2),
         ptol=ssec.get_float("newton_ptol", 1e-10, min_exclusive=0.0, max=1e-2),
@@ -297,24 +320,41 @@ def read_flow(case: Case, geometry: str | None = None) -> FlowConfig:
 
     bcs = read_bcs(case, p_init)
     msec = top.subsection("mechanics")
-    opening = read_prescribed(msec.subsection("crack_opening_normal"), "crack_opening_normal",
-                              "m", (1e-12, 1.0))
-    strain = read_prescribed(msec.subsection("volumetric_strain"), "volumetric_strain", "",
-                             (1e-12, 1.0))
+    opening = read_prescribed(
+        msec.subsection("crack_opening_normal"), "crack_opening_normal", "m", (1e-12, 1.0)
+    )
+    strain = read_prescribed(
+        msec.subsection("volumetric_strain"), "volumetric_strain", "", (1e-12, 1.0)
+    )
     msec.reject_unknown()
     top.reject_unknown(allowed_extra=("bc",))
 
     known = GEOMETRY_SETS.get(geometry, ()) if geometry else ()
     for bc in bcs:
         if known and bc.set not in known:
-            raise CaseError(f"{case.path}: {bc.key}: face set {bc.set!r} does not exist in "
-                            f"a {geometry} mesh; known sets: {', '.join(known)}")
-    return FlowConfig(material=mat, variant=variant, crack_series=series,
-                      conductance_area=cond_area, boundary_layer=boundary_layer,
-                      crack_storage=crack_storage, p_init=p_init, dt=dt,
-                      n_substeps=n_sub, linear=linear, jacobian=jacobian, cg_rtol=cg_rtol,
-                      cg_max_iter=cg_max, newton=newton, bcs=bcs, opening=opening,
-                      strain=strain)
+            raise CaseError(
+                f"{case.path}: {bc.key}: face set {bc.set!r} does not exist in "
+                f"a {geometry} mesh; known sets: {', '.join(known)}"
+            )
+    return FlowConfig(
+        material=mat,
+        variant=variant,
+        crack_series=series,
+        conductance_area=cond_area,
+        boundary_layer=boundary_layer,
+        crack_storage=crack_storage,
+        p_init=p_init,
+        dt=dt,
+        n_substeps=n_sub,
+        linear=linear,
+        jacobian=jacobian,
+        cg_rtol=cg_rtol,
+        cg_max_iter=cg_max,
+        newton=newton,
+        bcs=bcs,
+        opening=opening,
+        strain=strain,
+    )
 
 
 def _read_section(case: Case, sections) -> FlowConfig:
@@ -340,8 +380,10 @@ def validate_case(case: CaseConfig | Case, mesh=None) -> FlowConfig:
         known = tuple(mesh.face_sets)
         for bc in flow.bcs:
             if bc.set not in known:
-                raise CaseError(f"{cfg.path}: {bc.key}: face set {bc.set!r} does not exist in "
-                                f"the mesh; known sets: {', '.join(known)}")
+                raise CaseError(
+                    f"{cfg.path}: {bc.key}: face set {bc.set!r} does not exist in "
+                    f"the mesh; known sets: {', '.join(known)}"
+                )
         n_facets, n_tets = _counts(mesh)
         check_prescribed_sizes(cfg, flow.opening, n_facets, "facet")
         check_prescribed_sizes(cfg, flow.strain, n_tets, "tet")

@@ -26,8 +26,13 @@ from mldpm_case import CaseError  # noqa: E402
 _log = logging.getLogger(__name__)
 
 
-def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | None,
-        resume_from: int | None = None) -> int:
+def run(
+    case_file: str,
+    mesh_path: str | None,
+    out: str | None,
+    coupled: str | None,
+    resume_from: int | None = None,
+) -> int:
     import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
     from ipc.runner import run_coupled, run_standalone
     from mldpm_case import load, require
@@ -53,13 +58,14 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
             mesh, _ = mesh_for_case(case)
         out_dir = Path(out) if out else Path("out") / Path(case_file).stem
         solver = FlowSolver(case, mesh, out_dir, schedule)
-        _log.info(f"[flow] {mesh.flow.n_nodes} flow nodes, {mesh.flow.n_elements} elements, "
-                  f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
-                  f"variant {solver.cfg.variant}; output {out_dir}")
+        _log.info(
+            f"[flow] {mesh.flow.n_nodes} flow nodes, {mesh.flow.n_elements} elements, "
+            f"{solver.model.pattern.n_free} unknowns, linear solver {solver.model.backend}, "
+            f"variant {solver.cfg.variant}; output {out_dir}"
+        )
         del mesh  # the solver holds its geometry; the LDPM facets are not needed here
         if coupled:
-            summary = run_coupled(solver, schedule, Path(coupled), "flow",
-                                      resume_from=resume_from)
+            summary = run_coupled(solver, schedule, Path(coupled), "flow", resume_from=resume_from)
         else:
             summary = run_standalone(solver, schedule)
     except CaseError as exc:
@@ -72,23 +78,42 @@ def run(case_file: str, mesh_path: str | None, out: str | None, coupled: str | N
         _log.error(f"[flow] failed: {type(exc).__name__}: {exc}")
         return exit_code_for(exc)
     s = summary.get("solver", {})
-    _log.info(f"[flow] done: {s.get('steps')} steps, {s.get('newton_iterations')} Newton iterations "
-              f"(max {s.get('newton_max')} per step), mass-balance error {s.get('mass_error', 0):.2e}, "
-              f"wall {summary.get('wall', 0):.2f} s")
+    _log.info(
+        f"[flow] done: {s.get('steps')} steps, {s.get('newton_iterations')} Newton iterations "
+        f"(max {s.get('newton_max')} per step), mass-balance error {s.get('mass_error', 0):.2e}, "
+        f"wall {summary.get('wall', 0):.2f} s"
+    )
     (out_dir / "flow_summary.json").write_text(json.dumps(summary, indent=2, default=str))
     return EXIT_OK
 
 
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("case_file", type=click.Path(dir_okay=False))
-@click.option("--mesh", "mesh_path", type=click.Path(dir_okay=False), default=None,
-              help="mesh.h5 to use (default: build or reuse the cached mesh of [mesh])")
-@click.option("--out", type=click.Path(file_okay=False), default=None,
-              help="output folder (default: out/<case name>)")
-@click.option("--coupled", type=click.Path(file_okay=False), default=None,
-              help="FIFO folder of a two-way run (set by mldpm-run)")
-@click.option("--resume-from", type=int, default=None,
-              help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume)")
+@click.option(
+    "--mesh",
+    "mesh_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="mesh.h5 to use (default: build or reuse the cached mesh of [mesh])",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="output folder (default: out/<case name>)",
+)
+@click.option(
+    "--coupled",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="FIFO folder of a two-way run (set by mldpm-run)",
+)
+@click.option(
+    "--resume-from",
+    type=int,
+    default=None,
+    help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume)",
+)
 def main(case_file, mesh_path, out, coupled, resume_from):
     """Run the Flow Lattice Model of CASE (TOML, SI units)."""
     log.setup()

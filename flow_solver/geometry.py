@@ -90,9 +90,14 @@ class FlowGeometry:
         return np.flatnonzero((bf >= 0) & mask[np.maximum(bf, 0)])
 
     @classmethod
-    def from_lattice(cls, lattice: FlowLattice, n_tets: int, facet_area: np.ndarray,
-                     face_sets: dict | None = None,
-                     orthogonal_length: np.ndarray | None = None) -> FlowGeometry:
+    def from_lattice(
+        cls,
+        lattice: FlowLattice,
+        n_tets: int,
+        facet_area: np.ndarray,
+        face_sets: dict | None = None,
+        orthogonal_length: np.ndarray | None = None,
+    ) -> FlowGeometry:
         """Flatten a ``FlowLattice``; ``facet_area`` is ``Facets.area`` (n_facets,) [m^2]."""
         fa = np.ascontiguousarray(facet_area, dtype=np.float64)
         facets = lattice.facets
@@ -102,11 +107,19 @@ class FlowGeometry:
         if np.any(length <= 0.0):
             raise ValueError("flow elements of zero length in the lattice")
         return cls(
-            n_nodes=lattice.n_nodes, n_tets=int(n_tets), n_facets=int(fa.size),
-            nodes=lattice.nodes, area=lattice.area, face_area=lattice.face_area,
-            length=length, g=np.ascontiguousarray(lattice.half_length / length[:, None]),
-            volume=lattice.volume, boundary_face=lattice.boundary_face,
-            facets=lattice.facets, facet_length=lattice.facet_length, facet_area=fa,
+            n_nodes=lattice.n_nodes,
+            n_tets=int(n_tets),
+            n_facets=int(fa.size),
+            nodes=lattice.nodes,
+            area=lattice.area,
+            face_area=lattice.face_area,
+            length=length,
+            g=np.ascontiguousarray(lattice.half_length / length[:, None]),
+            volume=lattice.volume,
+            boundary_face=lattice.boundary_face,
+            facets=lattice.facets,
+            facet_length=lattice.facet_length,
+            facet_area=fa,
             node_coords=lattice.node_coords,
             face_sets={k: np.asarray(v, dtype=np.int64) for k, v in (face_sets or {}).items()},
             orthogonal_length=orthogonal_length,
@@ -115,8 +128,13 @@ class FlowGeometry:
     @classmethod
     def from_mesh(cls, mesh) -> FlowGeometry:
         """From a :class:`mesh_gen.mesh.Mesh` (the normal path)."""
-        return cls.from_lattice(mesh.flow, mesh.tets.n, mesh.facets.area, mesh.face_sets,
-                                orthogonal_length=orthogonal_lengths(mesh))
+        return cls.from_lattice(
+            mesh.flow,
+            mesh.tets.n,
+            mesh.facets.area,
+            mesh.face_sets,
+            orthogonal_length=orthogonal_lengths(mesh),
+        )
 
 
 #: floor of the circumcentre distance, as a fraction of the tet-point length l
@@ -153,6 +171,7 @@ def orthogonal_lengths(mesh, floor: float = ORTHOGONAL_FLOOR) -> np.ndarray:
     d = np.empty(fl.length.shape)
     d[inner] = np.einsum("ni,ni->n", cc[n1[inner]] - cc[n0[inner]], fl.face_normal[inner])
     bf = fl.boundary_face[~inner]
-    d[~inner] = np.einsum("ni,ni->n", mesh.boundary_faces.centroid[bf] - cc[n0[~inner]],
-                          fl.face_normal[~inner])
+    d[~inner] = np.einsum(
+        "ni,ni->n", mesh.boundary_faces.centroid[bf] - cc[n0[~inner]], fl.face_normal[~inner]
+    )
     return np.maximum(d, floor * fl.length)

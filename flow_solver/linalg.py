@@ -59,6 +59,8 @@ except ImportError:  # pragma: no cover - depends on the machine
 BACKENDS = ("direct", "cg-jacobi", "cg-amg", "petsc")
 #: "auto" picks the direct solver up to this many unknowns, CG above
 AUTO_DIRECT_MAX = 5_000
+
+
 class DirectSolver(LinearSolver):
     """Sparse LU (SuperLU through scipy)."""
 
@@ -72,7 +74,8 @@ class DirectSolver(LinearSolver):
         except RuntimeError as exc:  # "Factor is exactly singular"
             raise LinearSolveError(
                 f"sparse LU failed ({exc}); the flow matrix is singular: is every "
-                "connected part of the lattice tied to a pressure or storage?") from None
+                "connected part of the lattice tied to a pressure or storage?"
+            ) from None
         self.last_iterations = 0
 
     def _solve(self, b, atol):
@@ -94,15 +97,17 @@ class _CG(LinearSolver):
         def cb(_xk):
             count[0] += 1
 
-        x, info = spla.cg(self.A, b, rtol=self.rtol, atol=atol, maxiter=self.max_iter,
-                          M=self.M, callback=cb)
+        x, info = spla.cg(
+            self.A, b, rtol=self.rtol, atol=atol, maxiter=self.max_iter, M=self.M, callback=cb
+        )
         self.last_iterations = count[0]
         if info != 0:
             res = np.linalg.norm(b - self.A @ x) / max(np.linalg.norm(b), 1e-300)
             raise LinearSolveError(
                 f"{self.name}: no convergence in {self.max_iter} iterations "
                 f"(relative residual {res:.2e}, rtol {self.rtol:g}); raise "
-                "[flow.solver] cg_max_iter, use a smaller dt, or linear = \"direct\"")
+                '[flow.solver] cg_max_iter, use a smaller dt, or linear = "direct"'
+            )
         return x
 
 
@@ -147,8 +152,7 @@ class AMGCG(_CG):
     name = "cg-amg"
     reuse_setup = True
 
-    def __init__(self, rtol: float = 1e-10, max_iter: int = 10_000,
-                 refresh: bool = True) -> None:
+    def __init__(self, rtol: float = 1e-10, max_iter: int = 10_000, refresh: bool = True) -> None:
         super().__init__(rtol, max_iter)
         self.refresh = refresh
         self._ml = None
@@ -163,8 +167,9 @@ class AMGCG(_CG):
         A0 = self._ml.levels[0].A
         if A.shape != A0.shape or A.nnz != A0.nnz:
             return False
-        return ((A.indptr is A0.indptr or np.array_equal(A.indptr, A0.indptr))
-                and (A.indices is A0.indices or np.array_equal(A.indices, A0.indices)))
+        return (A.indptr is A0.indptr or np.array_equal(A.indptr, A0.indptr)) and (
+            A.indices is A0.indices or np.array_equal(A.indices, A0.indices)
+        )
 
     def _setup(self, A):
         if pyamg is None:
@@ -172,8 +177,12 @@ class AMGCG(_CG):
         A = A.tocsr()
         self.A = A
         self._setup_diag = A.diagonal()
-        if (self.refresh and self._ml is not None and self._build_iterations is not None
-                and self._same_pattern(A)):
+        if (
+            self.refresh
+            and self._ml is not None
+            and self._build_iterations is not None
+            and self._same_pattern(A)
+        ):
             self._galerkin_refresh(A)
         else:
             self._build(A)
@@ -250,8 +259,9 @@ def resolve_backend(name: str, n_unknowns: int) -> str:
     return "cg-jacobi" if pyamg is None else "cg-amg"
 
 
-def make_solver(name: str, n_unknowns: int, rtol: float = 1e-10,
-                max_iter: int = 10_000) -> LinearSolver:
+def make_solver(
+    name: str, n_unknowns: int, rtol: float = 1e-10, max_iter: int = 10_000
+) -> LinearSolver:
     """A linear solver by name (``auto``, ``direct``, ``cg-jacobi``, ``cg-amg``, ``petsc``)."""
     name = resolve_backend(name, n_unknowns)
     if name == "direct":
@@ -260,7 +270,7 @@ def make_solver(name: str, n_unknowns: int, rtol: float = 1e-10,
         return JacobiCG(rtol, max_iter)
     if name == "cg-amg":
         if pyamg is None:
-            raise LinearSolveError("linear = \"cg-amg\" needs the pyamg package")
+            raise LinearSolveError('linear = "cg-amg" needs the pyamg package')
         return AMGCG(rtol, max_iter)
     if name == "petsc":
         from .petsc import PetscCG  # imports petsc4py, which starts MPI: only when asked

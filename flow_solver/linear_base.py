@@ -88,6 +88,11 @@ class LinearSolver(ABC):
     def _solve(self, b: np.ndarray, atol: float) -> np.ndarray: ...
 
     def stats(self) -> dict:
-        return {"backend": self.name, "setups": self.n_setups, "solves": self.n_solves,
-                "iterations": self.total_iterations, "setup_s": self.setup_seconds,
-                "solve_s": self.solve_seconds}
+        return {
+            "backend": self.name,
+            "setups": self.n_setups,
+            "solves": self.n_solves,
+            "iterations": self.total_iterations,
+            "setup_s": self.setup_seconds,
+            "solve_s": self.solve_seconds,
+        }

@@ -54,8 +54,9 @@ class PrescribedArray:
 class CaseInputs:
     """Openings and strains prescribed by the case (one-way runs)."""
 
-    def __init__(self, opening: PrescribedField, strain: PrescribedField, n_facets: int,
-                 n_tets: int):
+    def __init__(
+        self, opening: PrescribedField, strain: PrescribedField, n_facets: int, n_tets: int
+    ):
         self.opening = PrescribedArray(opening, n_facets)
         self.strain = PrescribedArray(strain, n_tets)
 
@@ -81,8 +82,9 @@ class PeerInputs:
         self.t0 = 0.0
         self.t1 = 0.0
 
-    def receive(self, opening: np.ndarray, strain: np.ndarray,
-                pressure_applied: np.ndarray | None = None) -> None:
+    def receive(
+        self, opening: np.ndarray, strain: np.ndarray, pressure_applied: np.ndarray | None = None
+    ) -> None:
         self.latest = (np.array(opening, dtype=np.float64), np.array(strain, dtype=np.float64))
         if pressure_applied is not None:
             self.applied_latest = np.array(pressure_applied, dtype=np.float64)
@@ -111,10 +113,15 @@ class PeerInputs:
 
     def state(self) -> dict:
         """Plain arrays for a checkpoint."""
-        return {"prev_opening": self.prev[0], "prev_strain": self.prev[1],
-                "latest_opening": self.latest[0], "latest_strain": self.latest[1],
-                "applied_prev": self.applied_prev, "applied_latest": self.applied_latest,
-                "t01": np.array([self.t0, self.t1])}
+        return {
+            "prev_opening": self.prev[0],
+            "prev_strain": self.prev[1],
+            "latest_opening": self.latest[0],
+            "latest_strain": self.latest[1],
+            "applied_prev": self.applied_prev,
+            "applied_latest": self.applied_latest,
+            "t01": np.array([self.t0, self.t1]),
+        }
 
     def load_state(self, st: dict) -> None:
         self.prev = (np.array(st["prev_opening"]), np.array(st["prev_strain"]))

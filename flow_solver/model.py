@@ -98,13 +98,21 @@ class FlowModel:
         ``geom.area`` (projected, Eq. 17).
     """
 
-    def __init__(self, geom: FlowGeometry, status: np.ndarray, params: KernelParams,
-                 settings: SolverSettings = SolverSettings(), series_mode: int = 0,
-                 flux_nodes: np.ndarray | None = None, flux_area: np.ndarray | None = None,
-                 darcy_area: np.ndarray | None = None):
+    def __init__(
+        self,
+        geom: FlowGeometry,
+        status: np.ndarray,
+        params: KernelParams,
+        settings: SolverSettings = SolverSettings(),
+        series_mode: int = 0,
+        flux_nodes: np.ndarray | None = None,
+        flux_area: np.ndarray | None = None,
+        darcy_area: np.ndarray | None = None,
+    ):
         self.geom = geom
-        self.darcy_area = geom.area if darcy_area is None else np.ascontiguousarray(
-            darcy_area, dtype=np.float64)
+        self.darcy_area = (
+            geom.area if darcy_area is None else np.ascontiguousarray(darcy_area, dtype=np.float64)
+        )
         if self.darcy_area.shape != (geom.n_elements,):
             raise ValueError("darcy_area must have one entry per flow element")
         self.params = params
@@ -112,25 +120,32 @@ class FlowModel:
         self.series_mode = series_mode
         self.pattern: Pattern = build_pattern(geom, status)
         self.backend = linalg.resolve_backend(settings.linear, self.pattern.n_free)
-        self.linear = linalg.make_solver(self.backend, self.pattern.n_free,
-                                         settings.cg_rtol, settings.cg_max_iter)
+        self.linear = linalg.make_solver(
+            self.backend, self.pattern.n_free, settings.cg_rtol, settings.cg_max_iter
+        )
         jac = settings.jacobian
         if jac == "auto":
             jac = "symmetric" if self.linear.needs_symmetric else "exact"
         if jac == "exact" and self.linear.needs_symmetric and params.inv_K_f != 0.0:
-            raise ValueError(f"linear = {self.backend!r} needs a symmetric matrix; use "
-                             "jacobian = \"symmetric\" or linear = \"direct\"")
+            raise ValueError(
+                f"linear = {self.backend!r} needs a symmetric matrix; use "
+                'jacobian = "symmetric" or linear = "direct"'
+            )
         self.symmetric = jac == "symmetric"
-        self.flux_nodes = (np.zeros(0, dtype=np.int64) if flux_nodes is None
-                           else np.asarray(flux_nodes, dtype=np.int64))
-        self.flux_area = (np.zeros(0) if flux_area is None
-                          else np.asarray(flux_area, dtype=np.float64))
+        self.flux_nodes = (
+            np.zeros(0, dtype=np.int64)
+            if flux_nodes is None
+            else np.asarray(flux_nodes, dtype=np.int64)
+        )
+        self.flux_area = (
+            np.zeros(0) if flux_area is None else np.asarray(flux_area, dtype=np.float64)
+        )
         self.flux_rate = np.zeros(self.flux_nodes.size)  # inflow density [m/s]
         #: (n_tets,) fixed-stress storage beta V_i of each tet node [m^3/Pa]; None: off
         self.fixed_stress: np.ndarray | None = None
         self._diag_pos = _diagonal_positions(self.pattern, geom.n_tets)
         self._ws: dict | None = None
-        self._version = 0          # bumped when the linear part of J changes
+        self._version = 0  # bumped when the linear part of J changes
         self._setup_version = -1
         self._setup_data: np.ndarray | None = None
         self._dt = None
@@ -146,8 +161,16 @@ class FlowModel:
 
     def evaluate(self, p: np.ndarray, step: StepInputs) -> dict:
         """Assemble residual (all nodes, incl. prescribed inflow), Jacobian, fluxes."""
-        ws = assemble(self.geom, self.pattern, self.params, step, p, self.symmetric, self._ws,
-                      area=self.darcy_area)
+        ws = assemble(
+            self.geom,
+            self.pattern,
+            self.params,
+            step,
+            p,
+            self.symmetric,
+            self._ws,
+            area=self.darcy_area,
+        )
         self._ws = ws
         if self.flux_nodes.size:
             ws["residual"][self.flux_nodes] -= self.flux_rate * self.flux_area
@@ -190,9 +213,16 @@ class FlowModel:
             ws = self.evaluate(pp, step)
             return ws["residual"][free], self.pattern.matrix(ws["data"])
 
-        return newton(p, free, evaluate, self._prepare, self.linear.solve,
-                      self.settings.newton, magnitude=lambda: self._ws["magnitude"][free],
-                      storage_rate=lambda: self._ws["storage"][free] / step.dt)
+        return newton(
+            p,
+            free,
+            evaluate,
+            self._prepare,
+            self.linear.solve,
+            self.settings.newton,
+            magnitude=lambda: self._ws["magnitude"][free],
+            storage_rate=lambda: self._ws["storage"][free] / step.dt,
+        )
 
     def _prepare(self, J, k: int) -> None:
         lin = self.linear

@@ -74,10 +74,16 @@ class NewtonResult:
     target: float = 0.0
 
 
-def newton(p: np.ndarray, free: np.ndarray, evaluate: Callable, prepare: Callable,
-           solve: Callable, settings: NewtonSettings,
-           magnitude: Callable | None = None,
-           storage_rate: Callable | None = None) -> NewtonResult:
+def newton(
+    p: np.ndarray,
+    free: np.ndarray,
+    evaluate: Callable,
+    prepare: Callable,
+    solve: Callable,
+    settings: NewtonSettings,
+    magnitude: Callable | None = None,
+    storage_rate: Callable | None = None,
+) -> NewtonResult:
     """Solve R(p) = 0 for the entries ``p[free]`` in place.
 
     Parameters

@@ -72,10 +72,14 @@ class FlowWriter:
         for name in ("time", "flow_time"):
             fr.create_dataset(name, (0,), maxshape=(None,), dtype="f8")
         fr.create_dataset("step", (0,), maxshape=(None,), dtype="i8")
-        for name, n in (("pressure", self.n_nodes), ("element_flux", self.n_el),
-                        ("element_permeability", self.n_el)):
-            fr.create_dataset(name, (0, n), maxshape=(None, n), dtype="f8",
-                              chunks=(1, n), compression=None)
+        for name, n in (
+            ("pressure", self.n_nodes),
+            ("element_flux", self.n_el),
+            ("element_permeability", self.n_el),
+        ):
+            fr.create_dataset(
+                name, (0, n), maxshape=(None, n), dtype="f8", chunks=(1, n), compression=None
+            )
         bf = self.h5.create_group("boundary_flux")
         for s in self.set_names:
             bf.create_dataset(s, (0,), maxshape=(None,), dtype="f8")
@@ -90,8 +94,17 @@ class FlowWriter:
         ds.resize(n + 1, axis=0)
         ds[n] = value
 
-    def write_frame(self, t_mech: float, t_flow: float, step: int, pressure, flux,
-                    permeability, boundary_flux: dict, mass: dict) -> None:
+    def write_frame(
+        self,
+        t_mech: float,
+        t_flow: float,
+        step: int,
+        pressure,
+        flux,
+        permeability,
+        boundary_flux: dict,
+        mass: dict,
+    ) -> None:
         fr = self.h5["frames"]
         self._append(fr["time"], t_mech)
         self._append(fr["flow_time"], t_flow)
@@ -120,9 +133,22 @@ class FlowWriter:
         """flow.xdmf (+ flow.vis.h5) for every frame so far, by :mod:`mesh_gen.xdmf`."""
         if self._xdmf is None:
             n = self.n_nodes
-            self._xdmf = TimeSeries(self.xdmf, self.path, [Series(
-                "flow", "flow_", "Polyvertex", n, "/lattice/node_coords", n,
-                nodes_per_element=1, fields=(("p", "/frames/pressure", (n,), "Node"),))])
+            self._xdmf = TimeSeries(
+                self.xdmf,
+                self.path,
+                [
+                    Series(
+                        "flow",
+                        "flow_",
+                        "Polyvertex",
+                        n,
+                        "/lattice/node_coords",
+                        n,
+                        nodes_per_element=1,
+                        fields=(("p", "/frames/pressure", (n,), "Node"),),
+                    )
+                ],
+            )
         if len(self._xdmf.times) + 1 == len(self.times):
             self._xdmf.add_frame(self.times[-1])
         else:

@@ -36,8 +36,10 @@ from .linear_base import LinearSolveError, LinearSolver
 #: "auto": hypre's BoomerAMG if PETSc has it, else GAMG (docs/linear-solvers.md)
 PC_TYPE = "auto"
 
-_INSTALL_HINT = ("install petsc4py (.ci/install-petsc does it where the platform offers "
-                 "PETSc, docs/linear-solvers.md) or use linear = \"cg-amg\"")
+_INSTALL_HINT = (
+    "install petsc4py (.ci/install-petsc does it where the platform offers "
+    'PETSc, docs/linear-solvers.md) or use linear = "cg-amg"'
+)
 
 
 def import_petsc():
@@ -45,14 +47,16 @@ def import_petsc():
     try:
         import petsc4py
     except ImportError as exc:
-        raise LinearSolveError(f"linear = \"petsc\" needs petsc4py ({exc}); "
-                               f"{_INSTALL_HINT}") from None
+        raise LinearSolveError(
+            f'linear = "petsc" needs petsc4py ({exc}); {_INSTALL_HINT}'
+        ) from None
     try:
         petsc4py.init()
         from petsc4py import PETSc
     except (ImportError, ValueError, RuntimeError) as exc:  # e.g. a numpy ABI mismatch
-        raise LinearSolveError(f"linear = \"petsc\": petsc4py does not load ({exc}); "
-                               f"{_INSTALL_HINT}") from None
+        raise LinearSolveError(
+            f'linear = "petsc": petsc4py does not load ({exc}); {_INSTALL_HINT}'
+        ) from None
     return PETSc
 
 
@@ -73,8 +77,9 @@ def mpiexec() -> list[str]:
     import petsc4py
 
     cfg = petsc4py.get_config()
-    conf = os.path.join(cfg["PETSC_DIR"], cfg.get("PETSC_ARCH") or "", "lib", "petsc", "conf",
-                        "petscvariables")
+    conf = os.path.join(
+        cfg["PETSC_DIR"], cfg.get("PETSC_ARCH") or "", "lib", "petsc", "conf", "petscvariables"
+    )
     try:
         with open(conf) as fh:
             for line in fh:
@@ -99,8 +104,7 @@ class PetscCG(LinearSolver):
     name = "petsc"
     needs_symmetric = True
 
-    def __init__(self, rtol: float = 1e-10, max_iter: int = 10_000,
-                 pc_type: str = PC_TYPE) -> None:
+    def __init__(self, rtol: float = 1e-10, max_iter: int = 10_000, pc_type: str = PC_TYPE) -> None:
         super().__init__()
         PETSc = import_petsc()
         self._PETSc = PETSc
@@ -118,7 +122,7 @@ class PetscCG(LinearSolver):
     # ------------------------------------------------------------ operator
     def _local_rows(self, A: sp.csr_matrix):
         r0, r1 = self._rows
-        ip = A.indptr[r0:r1 + 1]
+        ip = A.indptr[r0 : r1 + 1]
         lo, hi = int(ip[0]), int(ip[-1])
         return ip - lo, A.indices[lo:hi], A.data[lo:hi]
 
@@ -143,9 +147,12 @@ class PetscCG(LinearSolver):
         if self._pattern is None:
             return False
         shape, nnz, ip, ind = self._pattern
-        return (A.shape == shape and A.nnz == nnz
-                and (A.indptr is ip or np.array_equal(A.indptr, ip))
-                and (A.indices is ind or np.array_equal(A.indices, ind)))
+        return (
+            A.shape == shape
+            and A.nnz == nnz
+            and (A.indptr is ip or np.array_equal(A.indptr, ip))
+            and (A.indices is ind or np.array_equal(A.indices, ind))
+        )
 
     def _write_values(self, A: sp.csr_matrix) -> None:
         ip, ind, val = self._local_rows(A)
@@ -219,7 +226,8 @@ class PetscCG(LinearSolver):
                 f"petsc ({self.pc_type}): CG did not converge (reason {reason}, "
                 f"{self.last_iterations} iterations, residual {ksp.getResidualNorm():.2e}, "
                 f"rtol {self.rtol:g}); raise [flow.solver] cg_max_iter, use a smaller dt, "
-                "or linear = \"direct\"")
+                'or linear = "direct"'
+            )
         self._to_all.scatter(self._x, self._x_all)
         return self._x_all.getArray().copy()
 

@@ -47,8 +47,9 @@ from .output import FlowWriter
 from .terms.cubic_law import SERIES_MODES
 
 
-def fluid_content(geom: FlowGeometry, params: KernelParams, p: np.ndarray, ev: np.ndarray,
-                  vc: np.ndarray) -> float:
+def fluid_content(
+    geom: FlowGeometry, params: KernelParams, p: np.ndarray, ev: np.ndarray, vc: np.ndarray
+) -> float:
     """Total fluid (volume at reference density) relative to the reference state [m^3].
 
     ``sum_e sum_i V_i [b e_v + (p_i - p_0)/M_b] + r(p_i) V_ci`` (Eqs. 11, 13): the
@@ -90,12 +91,18 @@ class FlowSolver:
 
     role = "flow"
 
-    def __init__(self, case: CaseConfig | Case, mesh, out_dir: str | Path | None,
-                 schedule: Schedule | None = None):
+    def __init__(
+        self,
+        case: CaseConfig | Case,
+        mesh,
+        out_dir: str | Path | None,
+        schedule: Schedule | None = None,
+    ):
         self.case = case = as_config(case, ("flow", "coupling"))
         self.cfg: FlowConfig = validate_case(case, mesh)
-        self.schedule = schedule if schedule is not None else \
-            require(case, "coupling", "the flow solver")
+        self.schedule = (
+            schedule if schedule is not None else require(case, "coupling", "the flow solver")
+        )
         if isinstance(mesh, FlowGeometry):
             self.geom = mesh
             self.fingerprint = "synthetic"
@@ -106,11 +113,16 @@ class FlowSolver:
         g = self.geom
         m = self.cfg.material
         self.params = KernelParams(
-            b=m.b, inv_M_b=0.0 if math.isinf(m.M_b) else 1.0 / m.M_b,
-            inv_K_f=0.0 if math.isinf(m.K_f) else 1.0 / m.K_f, kappa_0=m.kappa_0,
-            inv_mu_f=1.0 / m.mu_f, p_0=m.p_0, variant=VARIANTS[self.cfg.variant],
+            b=m.b,
+            inv_M_b=0.0 if math.isinf(m.M_b) else 1.0 / m.M_b,
+            inv_K_f=0.0 if math.isinf(m.K_f) else 1.0 / m.K_f,
+            kappa_0=m.kappa_0,
+            inv_mu_f=1.0 / m.mu_f,
+            p_0=m.p_0,
+            variant=VARIANTS[self.cfg.variant],
             boundary_layer=BOUNDARY_LAYERS[self.cfg.boundary_layer],
-            crack_storage=CRACK_STORAGES[self.cfg.crack_storage])
+            crack_storage=CRACK_STORAGES[self.cfg.crack_storage],
+        )
         # ---- BC layout: later [[flow.bc]] entries win on shared faces
         status = np.full(g.n_nodes, CLOSED, dtype=np.int64)
         status[: g.n_tets] = FREE
@@ -119,19 +131,31 @@ class FlowSolver:
             nodes = g.set_nodes(bc.set)
             status[nodes] = DIRICHLET if bc.kind == "pressure" else FREE
             self._bc_of_node[nodes] = i
-        self._dir_nodes = [np.flatnonzero((self._bc_of_node == i) & (status == DIRICHLET))
-                           for i in range(len(self.cfg.bcs))]
+        self._dir_nodes = [
+            np.flatnonzero((self._bc_of_node == i) & (status == DIRICHLET))
+            for i in range(len(self.cfg.bcs))
+        ]
         flux_nodes = np.flatnonzero((self._bc_of_node >= 0) & (status == FREE))
         face_area = np.zeros(g.n_nodes)
         bl = g.boundary_face >= 0
         face_area[g.nodes[bl, 1]] = g.face_area[bl]
-        settings = SolverSettings(linear=self.cfg.linear, jacobian=self.cfg.jacobian,
-                                  cg_rtol=self.cfg.cg_rtol, cg_max_iter=self.cfg.cg_max_iter,
-                                  newton=self.cfg.newton)
-        self.model = FlowModel(g, status, self.params, settings,
-                               series_mode=SERIES_MODES[self.cfg.crack_series],
-                               flux_nodes=flux_nodes, flux_area=face_area[flux_nodes],
-                               darcy_area=self._darcy_area())
+        settings = SolverSettings(
+            linear=self.cfg.linear,
+            jacobian=self.cfg.jacobian,
+            cg_rtol=self.cfg.cg_rtol,
+            cg_max_iter=self.cfg.cg_max_iter,
+            newton=self.cfg.newton,
+        )
+        self.model = FlowModel(
+            g,
+            status,
+            self.params,
+            settings,
+            series_mode=SERIES_MODES[self.cfg.crack_series],
+            flux_nodes=flux_nodes,
+            flux_area=face_area[flux_nodes],
+            darcy_area=self._darcy_area(),
+        )
         self._flux_bc = self._bc_of_node[flux_nodes]
         self._set_elements = {name: g.set_elements(name) for name in g.face_sets}
         # ---- state
@@ -177,17 +201,33 @@ class FlowSolver:
         self._impervious_pressures()
         self.content0 = fluid_content(g, self.params, self.p, self.ev, self.vc)
         if self.out_dir is not None:
-            self.writer = FlowWriter(self.out_dir, g, list(g.face_sets), {
-                "case_text": self.case.text, "case_path": str(self.case.path),
-                "mesh_fingerprint": self.fingerprint, "variant": self.cfg.variant,
-                "linear": self.model.backend, "k_time": self.schedule.k_time})
+            self.writer = FlowWriter(
+                self.out_dir,
+                g,
+                list(g.face_sets),
+                {
+                    "case_text": self.case.text,
+                    "case_path": str(self.case.path),
+                    "mesh_fingerprint": self.fingerprint,
+                    "variant": self.cfg.variant,
+                    "linear": self.model.backend,
+                    "k_time": self.schedule.k_time,
+                },
+            )
         self._initialized = True
         return {
-            "role": self.role, "mesh_fingerprint": self.fingerprint,
-            "counts": {"tets": g.n_tets, "facets": g.n_facets, "flow_elements": g.n_elements,
-                       "flow_nodes": g.n_nodes},
-            "k_time": self.schedule.k_time, "sync_times": self.schedule.sync_times.tolist(),
-            "scheme": self.schedule.scheme, "biot_coefficient": self.cfg.material.b,
+            "role": self.role,
+            "mesh_fingerprint": self.fingerprint,
+            "counts": {
+                "tets": g.n_tets,
+                "facets": g.n_facets,
+                "flow_elements": g.n_elements,
+                "flow_nodes": g.n_nodes,
+            },
+            "k_time": self.schedule.k_time,
+            "sync_times": self.schedule.sync_times.tolist(),
+            "scheme": self.schedule.scheme,
+            "biot_coefficient": self.cfg.material.b,
             "biot_modulus": self.cfg.material.M_b,
         }
 
@@ -204,8 +244,10 @@ class FlowSolver:
         e = np.asarray(fields.get("volumetric_strain", np.zeros(g.n_tets)), dtype=np.float64)
         pa = fields.get("pressure_applied")
         if o.shape != (g.n_facets,) or e.shape != (g.n_tets,):
-            raise ValueError(f"fields_in: crack_opening_normal {o.shape} / volumetric_strain "
-                             f"{e.shape}, expected ({g.n_facets},) / ({g.n_tets},)")
+            raise ValueError(
+                f"fields_in: crack_opening_normal {o.shape} / volumetric_strain "
+                f"{e.shape}, expected ({g.n_facets},) / ({g.n_tets},)"
+            )
         if pa is not None and np.shape(pa) != (g.n_tets,):
             raise ValueError(f"fields_in: pressure_applied {np.shape(pa)}, expected ({g.n_tets},)")
         if not self._peer:
@@ -234,9 +276,12 @@ class FlowSolver:
         for i in range(1, n + 1):
             t_next = t_end if i == n else t0 + span * i / n
             self.substep(t_next)
-            self.progress.update(step=self.n_steps, t=self.t_flow / self.schedule.k_time,
-                                 newton=self.last_newton.iterations,
-                                 mass_err=self._mass_error())
+            self.progress.update(
+                step=self.n_steps,
+                t=self.t_flow / self.schedule.k_time,
+                newton=self.last_newton.iterations,
+                mass_err=self._mass_error(),
+            )
         if self._peer:
             self.inputs_peer.end_step()
         self._window_p_max = (self._window_p_max + [float(np.max(np.abs(self.p)))])[-20:]
@@ -251,8 +296,17 @@ class FlowSolver:
 
     # ------------------------------------------------------------ checkpoint
     _STATE = ("p", "opening", "ev", "vc", "kc", "flux", "p_lagged")
-    _SCALARS = ("t_mech", "t_flow", "n_steps", "newton_total", "newton_max",
-                "storage_change", "net_inflow", "mass_tolerance", "content0")
+    _SCALARS = (
+        "t_mech",
+        "t_flow",
+        "n_steps",
+        "newton_total",
+        "newton_max",
+        "storage_change",
+        "net_inflow",
+        "mass_tolerance",
+        "content0",
+    )
 
     def save_state(self) -> dict:
         """The whole state at the current sync point, as plain arrays (copies)."""
@@ -268,11 +322,11 @@ class FlowSolver:
         for k in self._STATE:
             setattr(self, k, np.array(st[k]))
         for k, v in zip(self._SCALARS, np.asarray(st["scalars"]), strict=True):
-            setattr(self, k, int(v) if k in ("n_steps", "newton_total", "newton_max")
-                    else float(v))
+            setattr(self, k, int(v) if k in ("n_steps", "newton_total", "newton_max") else float(v))
         self._peer = bool(np.asarray(st["peer"])[0])
-        self.inputs_peer.load_state({k[len("inputs_"):]: v for k, v in st.items()
-                                     if k.startswith("inputs_")})
+        self.inputs_peer.load_state(
+            {k[len("inputs_") :]: v for k, v in st.items() if k.startswith("inputs_")}
+        )
         self.model.matrix_changed()
 
     def _darcy_area(self) -> np.ndarray:
@@ -288,9 +342,11 @@ class FlowSolver:
             return g.face_area
         if kind == "orthogonal":
             if g.orthogonal_length is None:
-                raise CaseError(f"{self.case.path}: [flow] conductance_area = \"orthogonal\" "
-                                "needs the mesh's tets (a lattice without them was given); "
-                                "use \"projected\"")
+                raise CaseError(
+                    f'{self.case.path}: [flow] conductance_area = "orthogonal" '
+                    "needs the mesh's tets (a lattice without them was given); "
+                    'use "projected"'
+                )
             return g.face_area * g.length / g.orthogonal_length
         return g.area
 
@@ -299,8 +355,9 @@ class FlowSolver:
         if self.writer is None:
             return
         sched = self.schedule
-        if sched.output_times.size and not any(sched.same_time(self.t_mech, t)
-                                               for t in sched.output_times):
+        if sched.output_times.size and not any(
+            sched.same_time(self.t_mech, t) for t in sched.output_times
+        ):
             if not (self.t_mech == 0.0 and sched.is_output(0)):
                 return
         self.write_frame()
@@ -308,17 +365,30 @@ class FlowSolver:
     def write_frame(self) -> None:
         area = self.geom.area if self.cfg.conductance_area == "projected" else self.geom.face_area
         perm = self.cfg.material.kappa_0 + np.divide(
-            self.kc, area, out=np.zeros_like(self.kc), where=area > 0)
-        self.writer.write_frame(self.t_mech, self.t_flow, self.n_steps, self.p, self.flux, perm,
-                                self.boundary_fluxes(), self.mass_balance())
+            self.kc, area, out=np.zeros_like(self.kc), where=area > 0
+        )
+        self.writer.write_frame(
+            self.t_mech,
+            self.t_flow,
+            self.n_steps,
+            self.p,
+            self.flux,
+            perm,
+            self.boundary_fluxes(),
+            self.mass_balance(),
+        )
 
     def finalize(self) -> dict:
         summary = {
-            "role": self.role, "steps": self.n_steps, "newton_iterations": self.newton_total,
-            "newton_max": self.newton_max, "t_flow": self.t_flow,
-            "wall": time.monotonic() - self._wall0, "linear": self.model.backend,
-            "mass_error": self._mass_error(), **{
-                f"linear_{k}": v for k, v in self.model.linear.stats().items() if k != "backend"},
+            "role": self.role,
+            "steps": self.n_steps,
+            "newton_iterations": self.newton_total,
+            "newton_max": self.newton_max,
+            "t_flow": self.t_flow,
+            "wall": time.monotonic() - self._wall0,
+            "linear": self.model.backend,
+            "mass_error": self._mass_error(),
+            **{f"linear_{k}": v for k, v in self.model.linear.stats().items() if k != "backend"},
         }
         if self.writer is not None:
             self.writer.close(summary)
@@ -342,9 +412,16 @@ class FlowSolver:
         p_lag = None
         if self.fixed_stress_beta > 0.0 and self._peer:
             p_lag = self.inputs_peer.applied_at(t_next)
-        step = StepInputs(p_old=self.p.copy(), ev_old=self.ev, ev_new=ev, vc_old=self.vc,
-                          vc_new=vc, crack_cond=kc, dt=dt,
-                          lagged_pressure_change=None if p_lag is None else p_lag - self.p_lagged)
+        step = StepInputs(
+            p_old=self.p.copy(),
+            ev_old=self.ev,
+            ev_new=ev,
+            vc_old=self.vc,
+            vc_new=vc,
+            crack_cond=kc,
+            dt=dt,
+            lagged_pressure_change=None if p_lag is None else p_lag - self.p_lagged,
+        )
         self._impose_dirichlet(t_next)
         self._flux_rates(t_next)
         res = self.model.newton(self.p, step)
@@ -355,14 +432,17 @@ class FlowSolver:
             if self._peer and len(past) >= 4 and p_max > 3.0 * max(past[: len(past) // 2]):
                 # the residual stalls at round-off of a pressure field that ran away over
                 # the last windows: the staggered coupling is unstable, not the flow step
-                hint = (f"max |p| grew from {max(past[: len(past) // 2]):.3g} Pa to {p_max:.3g}"
-                        f" Pa over the last {len(past)} coupling steps: the coupling is "
-                        "unstable; use [coupling] scheme = \"implicit\" (docs/coupling.md), "
-                        "or fewer exchanges")
+                hint = (
+                    f"max |p| grew from {max(past[: len(past) // 2]):.3g} Pa to {p_max:.3g}"
+                    f" Pa over the last {len(past)} coupling steps: the coupling is "
+                    'unstable; use [coupling] scheme = "implicit" (docs/coupling.md), '
+                    "or fewer exchanges"
+                )
             raise NewtonDivergence(
                 f"flow: Newton did not converge at t_f = {t_next:g} s in {res.iterations} "
                 f"iterations (residuals {', '.join(f'{r:.2e}' for r in res.residuals[-4:])}); "
-                + hint)
+                + hint
+            )
         self.last_newton = res
         ws = self.model._ws
         # ---- commit
@@ -404,9 +484,13 @@ class FlowSolver:
 
     def mass_balance(self) -> dict[str, float]:
         content = fluid_content(self.geom, self.params, self.p, self.ev, self.vc) - self.content0
-        return {"storage_change": self.storage_change, "net_inflow": self.net_inflow,
-                "content_change": content, "error": self._mass_error(),
-                "tolerance": self.mass_tolerance}
+        return {
+            "storage_change": self.storage_change,
+            "net_inflow": self.net_inflow,
+            "content_change": content,
+            "error": self._mass_error(),
+            "tolerance": self.mass_tolerance,
+        }
 
     def _mass_error(self) -> float:
         scale = max(abs(self.net_inflow), abs(self.storage_change))

@@ -44,14 +44,19 @@ class StructuredLattice:
     facet_plane: np.ndarray
 
 
-def structured_lattice(nx: int, ny: int, nz: int, h: float, with_facets: bool = True
-                       ) -> StructuredLattice:
+def structured_lattice(
+    nx: int, ny: int, nz: int, h: float, with_facets: bool = True
+) -> StructuredLattice:
     """A structured flow lattice of ``nx*ny*nz`` cells of edge ``h`` [m]."""
     shape = (nx, ny, nz)
     n_cells = nx * ny * nz
     idx = np.arange(n_cells).reshape(shape)
-    centers = (np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz),
-                                    indexing="ij"), axis=-1).reshape(-1, 3) + 0.5) * h
+    centers = (
+        np.stack(
+            np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"), axis=-1
+        ).reshape(-1, 3)
+        + 0.5
+    ) * h
     src, dst, axes = [], [], []
     for ax in range(3):
         sl0 = [slice(None)] * 3
@@ -85,8 +90,7 @@ def structured_lattice(nx: int, ny: int, nz: int, h: float, with_facets: bool = 
     bcoords = centers[bcell].copy()
     bcoords[np.arange(nf), bax] += 0.5 * h * bsign
     node_coords = np.concatenate([centers, bcoords])
-    nodes = np.concatenate([np.stack([src, dst], 1),
-                            np.stack([bcell, n_cells + np.arange(nf)], 1)])
+    nodes = np.concatenate([np.stack([src, dst], 1), np.stack([bcell, n_cells + np.arange(nf)], 1)])
     ne = nodes.shape[0]
     elem_ax = np.concatenate([iax, bax])
     direction = np.zeros((ne, 3))
@@ -116,15 +120,24 @@ def structured_lattice(nx: int, ny: int, nz: int, h: float, with_facets: bool = 
             flen[:, :, slot] = np.where(has, h, 0.0)
         facet_area = np.full(2 * n_sides, 0.25 * h * h)
     lat = FlowLattice(
-        node_coords=node_coords, nodes=nodes,
+        node_coords=node_coords,
+        nodes=nodes,
         boundary_face=np.concatenate([np.full(n_int, -1), np.arange(nf)]),
-        face_area=area, face_normal=direction.copy(), direction=direction, length=length,
-        area=area, half_length=half, volume=volume, facets=facets, facet_length=flen,
+        face_area=area,
+        face_normal=direction.copy(),
+        direction=direction,
+        length=length,
+        area=area,
+        half_length=half,
+        volume=volume,
+        facets=facets,
+        facet_length=flen,
     )
     # cell centres are the cells' circumcentres and every element is normal to its
     # face, so the circumcentre distance of conductance_area = "orthogonal" is l
-    geom = FlowGeometry.from_lattice(lat, n_cells, facet_area, face_sets,
-                                     orthogonal_length=length.copy())
+    geom = FlowGeometry.from_lattice(
+        lat, n_cells, facet_area, face_sets, orthogonal_length=length.copy()
+    )
     return StructuredLattice(geom, shape, h, facet_cell, facet_plane)
 
 

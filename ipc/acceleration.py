@@ -176,7 +176,7 @@ class IQNILS:
     def end_window(self) -> None:
         if self.reuse > 0 and self._V:
             self._old.insert(0, (np.stack(self._V, 1), np.stack(self._W, 1)))
-            del self._old[self.reuse:]
+            del self._old[self.reuse :]
         self._V, self._W = [], []
         self._r_prev = self._xh_prev = None
 
@@ -194,8 +194,7 @@ class IQNILS:
             j += 1
 
 
-def make_acceleration(name: str, omega: float = 0.5, reuse: int = 8,
-                      filter_eps: float = 1e-2):
+def make_acceleration(name: str, omega: float = 0.5, reuse: int = 8, filter_eps: float = 1e-2):
     """The acceleration called ``name`` (one of :data:`ACCELERATIONS`)."""
     if name == "constant":
         return ConstantRelaxation(omega)

@@ -119,7 +119,9 @@ def _ensure_fifo(p: Path) -> None:
     if st.st_uid != os.getuid():
         raise ProtocolError(f"{p}: FIFO owned by uid {st.st_uid}, expected {os.getuid()}")
     if st.st_mode & 0o077:
-        raise ProtocolError(f"{p}: FIFO mode {oct(st.st_mode & 0o777)} lets others in; expected 0600")
+        raise ProtocolError(
+            f"{p}: FIFO mode {oct(st.st_mode & 0o777)} lets others in; expected 0600"
+        )
 
 
 class _Base:
@@ -198,8 +200,13 @@ class FifoChannel(_Base):
         before anything is allocated.
     """
 
-    def __init__(self, fifo_dir: str | Path, role: str, timeouts: Timeouts | None = None,
-                 max_payload: int = wire.MAX_PAYLOAD):
+    def __init__(
+        self,
+        fifo_dir: str | Path,
+        role: str,
+        timeouts: Timeouts | None = None,
+        max_payload: int = wire.MAX_PAYLOAD,
+    ):
         super().__init__(role, timeouts)
         self.fifo_dir = Path(fifo_dir)
         self.max_payload = max_payload
@@ -221,9 +228,11 @@ class FifoChannel(_Base):
         t = self.timeouts
         deadline = time.monotonic() + t.open
         if not self.fifo_dir.is_dir():
-            raise IpcError(f"{self.role}: the FIFO folder {self.fifo_dir} does not exist or is "
-                           "not a folder; --coupled takes the folder mldpm-run makes (run the "
-                           "case with mldpm-run, or make the folder, mode 0700, for both)")
+            raise IpcError(
+                f"{self.role}: the FIFO folder {self.fifo_dir} does not exist or is "
+                "not a folder; --coupled takes the folder mldpm-run makes (run the "
+                "case with mldpm-run, or make the folder, mode 0700, for both)"
+            )
         for p in (self.tx_path, self.rx_path):
             _ensure_fifo(p)
         self._rfd = os.open(self.rx_path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
@@ -298,7 +307,7 @@ class FifoChannel(_Base):
         last = time.monotonic()
         while off < n:
             try:
-                k = os.write(self._wfd, mv[off:off + (1 << 22)])
+                k = os.write(self._wfd, mv[off : off + (1 << 22)])
                 off += k
                 self.bytes_sent += k
                 if k:
@@ -307,14 +316,16 @@ class FifoChannel(_Base):
             except BlockingIOError:
                 pass
             except BrokenPipeError:
-                raise LostPeer(f"{self.role}: the {self.peer} solver is gone "
-                               "(EPIPE writing to its FIFO)") from None
+                raise LostPeer(
+                    f"{self.role}: the {self.peer} solver is gone (EPIPE writing to its FIFO)"
+                ) from None
             if self._stop.is_set():
                 raise LostPeer(f"{self.role}: channel closed while writing")
             for _fd, ev in poller.poll(int(_POLL_SLICE * 1000)):
                 if ev & (select.POLLERR | select.POLLHUP):
-                    raise LostPeer(f"{self.role}: the {self.peer} solver is gone "
-                                   "(its read end closed)")
+                    raise LostPeer(
+                        f"{self.role}: the {self.peer} solver is gone (its read end closed)"
+                    )
             if time.monotonic() - last > deadline_gap:
                 raise IpcTimeout(
                     f"{self.role}: the {self.peer} solver did not read for "
@@ -368,9 +379,7 @@ class FifoChannel(_Base):
                 continue
             if k == 0:
                 if self._connected.is_set():
-                    raise LostPeer(
-                        f"{self.role}: the {self.peer} solver is gone (EOF on its FIFO)"
-                    )
+                    raise LostPeer(f"{self.role}: the {self.peer} solver is gone (EOF on its FIFO)")
                 time.sleep(0.01)  # no writer connected yet: b"" is not EOF
             else:
                 poller.poll(int(_POLL_SLICE * 1000))
@@ -453,8 +462,9 @@ class MemoryChannel(_Base):
     Make a connected pair with :func:`memory_pair`; run each side's coupling
     loop in its own thread."""
 
-    def __init__(self, role: str, timeouts: Timeouts | None = None,
-                 max_payload: int = wire.MAX_PAYLOAD):
+    def __init__(
+        self, role: str, timeouts: Timeouts | None = None, max_payload: int = wire.MAX_PAYLOAD
+    ):
         super().__init__(role, timeouts)
         self.max_payload = max_payload
         self.other: MemoryChannel | None = None
@@ -504,8 +514,9 @@ class MemoryChannel(_Base):
         self.close()
 
 
-def memory_pair(timeouts: Timeouts | None = None,
-                max_payload: int = wire.MAX_PAYLOAD) -> tuple[MemoryChannel, MemoryChannel]:
+def memory_pair(
+    timeouts: Timeouts | None = None, max_payload: int = wire.MAX_PAYLOAD
+) -> tuple[MemoryChannel, MemoryChannel]:
     """(mech side, flow side) of a connected in-memory channel."""
     a = MemoryChannel("mech", timeouts, max_payload)
     b = MemoryChannel("flow", timeouts, max_payload)
@@ -513,5 +524,13 @@ def memory_pair(timeouts: Timeouts | None = None,
     return a, b
 
 
-__all__ = ["FifoChannel", "MemoryChannel", "memory_pair", "make_fifo_dir", "remove_fifo_dir",
-           "fifo_paths", "peer_of", "PeerAborted"]
+__all__ = [
+    "FifoChannel",
+    "MemoryChannel",
+    "memory_pair",
+    "make_fifo_dir",
+    "remove_fifo_dir",
+    "fifo_paths",
+    "peer_of",
+    "PeerAborted",
+]

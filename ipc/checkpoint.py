@@ -38,16 +38,32 @@ def path_for(folder: Path, role: str, k: int) -> Path:
     return Path(folder) / f"{role}-{k:08d}.h5"
 
 
-def write(folder: Path, role: str, k: int, t: float, solver_state: dict, scheme_state: dict,
-          frames: int, case_text: str) -> tuple[Path, int]:
+def write(
+    folder: Path,
+    role: str,
+    k: int,
+    t: float,
+    solver_state: dict,
+    scheme_state: dict,
+    frames: int,
+    case_text: str,
+) -> tuple[Path, int]:
     """Write one checkpoint atomically; return (path, bytes)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True, mode=0o755)
     final = path_for(folder, role, k)
     tmp = final.with_name(final.name + ".tmp")
     with h5py.File(tmp, "w") as f:
-        f.attrs.update({"format": FORMAT, "role": role, "k": int(k), "t": float(t),
-                        "frames": int(frames), "case_sha256": case_digest(case_text)})
+        f.attrs.update(
+            {
+                "format": FORMAT,
+                "role": role,
+                "k": int(k),
+                "t": float(t),
+                "frames": int(frames),
+                "case_sha256": case_digest(case_text),
+            }
+        )
         for group, data in (("solver", solver_state), ("scheme", scheme_state)):
             g = f.create_group(group)
             for name, value in data.items():
@@ -102,6 +118,7 @@ def carry_frames(old_path: Path, new: h5py.File, n_frames: int) -> None:
 
     A growing dataset is one whose first axis is unlimited (the writers' frame axis)."""
     with h5py.File(old_path, "r") as old:
+
         def visit(name, obj):
             if not isinstance(obj, h5py.Dataset) or obj.maxshape[:1] != (None,):
                 return
@@ -112,5 +129,6 @@ def carry_frames(old_path: Path, new: h5py.File, n_frames: int) -> None:
             dst.resize(n, axis=0)
             if n:
                 dst[:n] = obj[:n]
+
         old.visititems(visit)
     new.flush()

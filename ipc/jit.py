@@ -54,7 +54,9 @@ FLOW_FASTMATH: bool = _env_flag("MLDPM_FLOW_FASTMATH", False)
 CACHE: bool = True
 
 #: mechanics kernels with a prange loop
-MECH_NJIT_PARALLEL: dict[str, Any] = dict(parallel=MECH_PARALLEL, fastmath=MECH_FASTMATH, cache=CACHE)
+MECH_NJIT_PARALLEL: dict[str, Any] = dict(
+    parallel=MECH_PARALLEL, fastmath=MECH_FASTMATH, cache=CACHE
+)
 #: mechanics kernels without one (particle passes, constraints, inlined helpers)
 MECH_NJIT_SERIAL: dict[str, Any] = dict(parallel=False, fastmath=MECH_FASTMATH, cache=CACHE)
 #: the facet law's kernels (IEEE arithmetic, no Python error checks)

@@ -66,8 +66,10 @@ def emit_event(kind: str, **data) -> None:
 
 def _plain(d: dict) -> dict:
     """JSON-able: plain values (:func:`mldpm_case.plain.plain`), non-finite floats as text."""
-    return {k: str(v) if isinstance(v, float) and not math.isfinite(v) else v
-            for k, v in plain(d).items()}
+    return {
+        k: str(v) if isinstance(v, float) and not math.isfinite(v) else v
+        for k, v in plain(d).items()
+    }
 
 
 def say(line: str) -> None:
@@ -103,8 +105,9 @@ class Progress:
         self._last_check = -math.inf
         self.last: dict = {}
 
-    def update(self, step: int | None = None, t: float | None = None, force: bool = False,
-               **numbers) -> None:
+    def update(
+        self, step: int | None = None, t: float | None = None, force: bool = False, **numbers
+    ) -> None:
         """Report where the solver is; prints only if ``interval`` passed.
 
         Parameters

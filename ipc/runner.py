@@ -83,12 +83,26 @@ from .schemes import make_scheme
 from .wire import PROTOCOL_VERSION, Message
 
 #: handshake keys compared exactly (after the solver's info and the schedule)
-_COMPARED = ("protocol_version", "package_version", "source_digest", "mesh_fingerprint",
-             "counts", "k_time", "scheme", "sync_times", "biot_coefficient", "coupling",
-             "resume_from")
+_COMPARED = (
+    "protocol_version",
+    "package_version",
+    "source_digest",
+    "mesh_fingerprint",
+    "counts",
+    "k_time",
+    "scheme",
+    "sync_times",
+    "biot_coefficient",
+    "coupling",
+    "resume_from",
+)
 #: which count sizes each wire field
-FIELD_COUNT = {"crack_opening_normal": "facets", "volumetric_strain": "tets", "pressure": "tets",
-               "pressure_applied": "tets"}
+FIELD_COUNT = {
+    "crack_opening_normal": "facets",
+    "volumetric_strain": "tets",
+    "pressure": "tets",
+    "pressure_applied": "tets",
+}
 
 
 _log = logging.getLogger(__name__)
@@ -124,8 +138,15 @@ def run_standalone(solver, schedule: Schedule) -> dict:
             _safe_finalize(solver)
     summary = solver.finalize() or {}
     wall = time.monotonic() - t0
-    out = {"role": role, "mode": "standalone", "steps": schedule.n_steps, "wall": wall,
-           "wait": 0.0, "wait_share": 0.0, "solver": _plain(summary)}
+    out = {
+        "role": role,
+        "mode": "standalone",
+        "steps": schedule.n_steps,
+        "wall": wall,
+        "wait": 0.0,
+        "wait_share": 0.0,
+        "solver": _plain(summary),
+    }
     _progress.emit_event("summary", **{k: v for k, v in out.items() if k != "solver"})
     _log.info(f"[{role}] done: {schedule.n_steps} steps in {wall:.2f} s")
     return out
@@ -139,8 +160,9 @@ def _safe_finalize(solver) -> None:
 
 
 # ---------------------------------------------------------------------- coupled
-def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str,
-                resume_from: int | None = None) -> dict:
+def run_coupled(
+    solver, schedule: Schedule, fifo_dir: Path, role: str, resume_from: int | None = None
+) -> dict:
     """Run one side of a coupled run over the FIFOs in ``fifo_dir``.
 
     Opens the channel (timeouts from the schedule), then :func:`couple`.
@@ -153,8 +175,10 @@ def run_coupled(solver, schedule: Schedule, fifo_dir: Path, role: str,
     old = _install_sigterm(stop, defer=schedule.checkpoint_every > 0)
     try:
         chan = FifoChannel(Path(fifo_dir), role, schedule.timeouts)
-        _log.info(f"[{role}] opening channel {fifo_dir} (waiting up to "
-                  f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)")
+        _log.info(
+            f"[{role}] opening channel {fifo_dir} (waiting up to "
+            f"{schedule.timeouts.open:g} s for the {peer_of(role)} solver)"
+        )
         chan.open()
         return couple(solver, schedule, chan, resume_from=resume_from, stop=stop)
     finally:
@@ -177,6 +201,7 @@ def _install_sigterm(stop: StopRequest | None = None, defer: bool = False):
             _log.info(f"{name}: stopping at the end of this window, after its checkpoint")
             return
         raise Interrupted(f"stopped by signal {name}")
+
     try:
         return signal.signal(signal.SIGTERM, handler)
     except ValueError:  # not in the main thread (tests)
@@ -244,15 +269,17 @@ class _Sync:
     def peer_names(self) -> tuple:
         return FLOW_TO_MECH if self.role == "mech" else MECH_TO_FLOW
 
-    def send_fields(self, solver, step: int, wait: bool, fields: dict | None = None,
-                    meta: dict | None = None) -> None:
+    def send_fields(
+        self, solver, step: int, wait: bool, fields: dict | None = None, meta: dict | None = None
+    ) -> None:
         """Send the solver's fields (or ``fields``) of sync point ``step``."""
         src = solver.fields_out() if fields is None else fields
         fields = {k: np.ascontiguousarray(v, dtype=np.float64) for k, v in src.items()}
         self._check_fields(fields, self.own_names(), f"this side ({self.role})", step)
         t0 = time.monotonic()
-        self.chan.send(Message("fields", step, self.schedule.time(step), fields,
-                               meta=meta or {}), wait=wait)
+        self.chan.send(
+            Message("fields", step, self.schedule.time(step), fields, meta=meta or {}), wait=wait
+        )
         self.wait += time.monotonic() - t0  # a blocking send is time at the sync point
 
     def recv(self, mtype: str, step: int) -> Message:
@@ -265,13 +292,17 @@ class _Sync:
                 raise
             self.chan.check()  # a dead or silent peer is reported as such
             ts = self.schedule.timeouts
-            how = ("[coupling.timeouts] step" if ts.step is not None else
-                   f"adaptive: {STEP_FACTOR:g} x the longest interval between its messages "
-                   f"so far, at least {STEP_FLOOR:g} s; set [coupling.timeouts] step")
+            how = (
+                "[coupling.timeouts] step"
+                if ts.step is not None
+                else f"adaptive: {STEP_FACTOR:g} x the longest interval between its messages "
+                f"so far, at least {STEP_FLOOR:g} s; set [coupling.timeouts] step"
+            )
             raise IpcTimeout(
                 f"{self.role}: the {self.peer} solver is alive (it sends heartbeats) but has "
                 f"not reached sync point {step} within {deadline:g} s ({how}): it is stuck "
-                "or stopped") from None
+                "or stopped"
+            ) from None
         now = time.monotonic()
         self.wait += now - t0
         if self._last_msg is not None:
@@ -287,8 +318,6 @@ class _Sync:
             return ts.step
         return max(STEP_FLOOR, STEP_FACTOR * self.longest_gap)
 
-
-
     def recv_message(self, step: int, expect_iteration: int | None = None) -> Message:
         """The peer's checked ``fields`` message of sync point ``step``."""
         msg = self.recv("fields", step)
@@ -296,12 +325,15 @@ class _Sync:
         if expect_iteration is not None and msg.meta.get("iteration") != expect_iteration:
             raise ProtocolError(
                 f"{self.role}: window {step}: expected iteration {expect_iteration} from "
-                f"{self.peer}, got {msg.meta.get('iteration')!r}")
+                f"{self.peer}, got {msg.meta.get('iteration')!r}"
+            )
         self.n_sync += 1
         if self.log_fields:
             self.log_fields = False
-            _log.info(f"[{self.role}] exchanging: sends {', '.join(self.own_names())}; receives "
-                      + ", ".join(f"{k} {v.shape}" for k, v in msg.fields.items()))
+            _log.info(
+                f"[{self.role}] exchanging: sends {', '.join(self.own_names())}; receives "
+                + ", ".join(f"{k} {v.shape}" for k, v in msg.fields.items())
+            )
         return msg
 
     def recv_fields(self, step: int) -> dict:
@@ -325,8 +357,10 @@ def hello_info(solver_info: dict, schedule: Schedule, role: str) -> dict:
             )
         info[key] = sched[key]
     # the coupling settings both sides must share (scheme details, stabilization)
-    info["coupling"] = {k: sched[k] for k in ("stabilization", "drained_bulk_modulus",
-                                              "iteration", "checkpoint_every")}
+    info["coupling"] = {
+        k: sched[k]
+        for k in ("stabilization", "drained_bulk_modulus", "iteration", "checkpoint_every")
+    }
     info["role"] = role
     info["protocol_version"] = PROTOCOL_VERSION
     # the code both run: a changed copy (a constant edited) must not couple with the original
@@ -373,8 +407,13 @@ def _dict_diffs(prefix: str, a: dict, b: dict, role: str, peer: str) -> list[str
     return out
 
 
-def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
-           stop: StopRequest | None = None) -> dict:
+def couple(
+    solver,
+    schedule: Schedule,
+    chan,
+    resume_from: int | None = None,
+    stop: StopRequest | None = None,
+) -> dict:
     """The coupling loop of one side over an open channel (FIFO or memory).
 
     With ``resume_from`` the run restarts from the checkpoint of that sync point
@@ -408,8 +447,10 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
                 + "\n  ".join(diffs)
             )
         sync.counts = dict(mine.get("counts") or theirs.get("counts") or {})
-        _log.info(f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
-                  f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}")
+        _log.info(
+            f"[{role}] init sync ok with {sync.peer} (pid {theirs.get('pid')}): "
+            f"counts {sync.counts}, mesh {str(mine.get('mesh_fingerprint'))[:16]}"
+        )
         _setup_stabilization(solver, schedule, mine, theirs, role)
         scheme = make_scheme(solver, schedule, sync, _log.warning)
         n = schedule.n_steps
@@ -435,8 +476,10 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
                 restart.after_window(scheme, force=stopping)
                 _report(prog, sync, scheme, schedule)
                 if stopping:
-                    raise Interrupted(f"stopped by signal {stop.signal_name} after the "
-                                      f"checkpoint of sync point {scheme.k}")
+                    raise Interrupted(
+                        f"stopped by signal {stop.signal_name} after the "
+                        f"checkpoint of sync point {scheme.k}"
+                    )
 
         # ---- final
         step = n
@@ -447,22 +490,35 @@ def couple(solver, schedule: Schedule, chan, resume_from: int | None = None,
         chan.close()
         # the wait at the final sync point is part of the run: wall after it
         wall = time.monotonic() - t0
-        out = {"role": role, "mode": "coupled", "scheme": schedule.scheme, "steps": n,
-               "stabilization": schedule.stabilization, "coupling": scheme.stats(),
-               "checkpoints": restart.stats(),
-               "wall": wall, "wait": sync.wait,
-               "wait_share": sync.wait / wall if wall > 0 else 0.0,
-               "bytes_sent": chan.bytes_sent, "bytes_received": chan.bytes_received,
-               "solver": summary, "peer": peer_final.get("summary", {})}
-        _progress.emit_event("summary", **{k: v for k, v in out.items()
-                                           if k not in ("solver", "peer")})
-        _log.info(f"[{role}] coupled run done: {n} steps in {wall:.2f} s, "
-                  f"{100 * out['wait_share']:.1f}% waiting at sync points")
+        out = {
+            "role": role,
+            "mode": "coupled",
+            "scheme": schedule.scheme,
+            "steps": n,
+            "stabilization": schedule.stabilization,
+            "coupling": scheme.stats(),
+            "checkpoints": restart.stats(),
+            "wall": wall,
+            "wait": sync.wait,
+            "wait_share": sync.wait / wall if wall > 0 else 0.0,
+            "bytes_sent": chan.bytes_sent,
+            "bytes_received": chan.bytes_received,
+            "solver": summary,
+            "peer": peer_final.get("summary", {}),
+        }
+        _progress.emit_event(
+            "summary", **{k: v for k, v in out.items() if k not in ("solver", "peer")}
+        )
+        _log.info(
+            f"[{role}] coupled run done: {n} steps in {wall:.2f} s, "
+            f"{100 * out['wait_share']:.1f}% waiting at sync points"
+        )
         return out
     except BaseException as exc:
         text = _error_text(exc)
-        _progress.emit_event("error", role=role, step=step, error=text,
-                             exit_code=exit_code_for(exc))
+        _progress.emit_event(
+            "error", role=role, step=step, error=text, exit_code=exit_code_for(exc)
+        )
         try:
             chan.abort(text, step, schedule.time(min(step, schedule.n_steps)))
         except Exception:
@@ -492,8 +548,10 @@ class _Restart:
             raise ValueError(f"{role}: resume needs the run's results folder")
         self.state, self.scheme_state, attrs = checkpoint.read(self.folder, role, resume_from)
         if attrs.get("case_sha256") != checkpoint.case_digest(self.case_text):
-            raise HandshakeMismatch(f"{role}: the case differs from the one checkpointed at "
-                                    f"sync point {resume_from}; refusing to resume")
+            raise HandshakeMismatch(
+                f"{role}: the case differs from the one checkpointed at "
+                f"sync point {resume_from}; refusing to resume"
+            )
         self.frames = int(attrs.get("frames", 0))
         # the fresh writer of initialize() takes the frames up to the checkpoint
         self.old_results = None
@@ -511,8 +569,10 @@ class _Restart:
             self.old_results.unlink(missing_ok=True)
         if hasattr(self.solver, "_n_frames"):
             self.solver._n_frames = self.frames
-        _log.info(f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
-                  f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)")
+        _log.info(
+            f"[{self.role}] resumed from the checkpoint of sync point {self.k} "
+            f"(t = {self.schedule.time(self.k):g} s, {self.frames} result frames kept)"
+        )
 
     def after_window(self, scheme, force: bool = False) -> None:
         every = self.schedule.checkpoint_every
@@ -526,8 +586,16 @@ class _Restart:
         # a solver whose in-memory window checkpoint (save_state) is not its whole state
         # on disk gives that as restart_state (the distributed mechanics: gathered)
         state = getattr(self.solver, "restart_state", self.solver.save_state)()
-        _, size = checkpoint.write(self.folder, self.role, scheme.k, self.schedule.time(scheme.k),
-                                   state, scheme.state(), frames, self.case_text)
+        _, size = checkpoint.write(
+            self.folder,
+            self.role,
+            scheme.k,
+            self.schedule.time(scheme.k),
+            state,
+            scheme.state(),
+            frames,
+            self.case_text,
+        )
         self.seconds += time.monotonic() - t0
         self.count += 1
         self.bytes = size
@@ -541,14 +609,20 @@ def _report(prog, sync: _Sync, scheme, schedule: Schedule) -> None:
     extra = {}
     if schedule.scheme == "implicit":
         extra["iterations"] = scheme.iterations[-1]
-    prog.update(t=schedule.time(k), sync=k, force=k == schedule.n_steps,
-                n_steps=schedule.n_steps, wait=round(sync.wait, 3), **extra)
-    _progress.emit_event("sync", step=k, t=schedule.time(k), n_steps=schedule.n_steps,
-                         wait=sync.wait, **extra)
+    prog.update(
+        t=schedule.time(k),
+        sync=k,
+        force=k == schedule.n_steps,
+        n_steps=schedule.n_steps,
+        wait=round(sync.wait, 3),
+        **extra,
+    )
+    _progress.emit_event(
+        "sync", step=k, t=schedule.time(k), n_steps=schedule.n_steps, wait=sync.wait, **extra
+    )
 
 
-def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict,
-                         role: str) -> None:
+def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict, role: str) -> None:
     """Fixed-stress: the flow side takes beta = b^2 / K_dr (K_dr: case, else the mechanics')."""
     if schedule.stabilization != "fixed-stress" or role != "flow":
         return
@@ -557,16 +631,19 @@ def _setup_stabilization(solver, schedule: Schedule, mine: dict, theirs: dict,
         k_dr = theirs.get("drained_bulk_modulus")
     if not isinstance(k_dr, (int, float)) or not k_dr > 0:
         raise HandshakeMismatch(
-            f"{role}: stabilization = \"fixed-stress\" needs the drained bulk modulus: the "
-            f"mechanics reported {k_dr!r}; set [coupling] drained_bulk_modulus [Pa]")
+            f'{role}: stabilization = "fixed-stress" needs the drained bulk modulus: the '
+            f"mechanics reported {k_dr!r}; set [coupling] drained_bulk_modulus [Pa]"
+        )
     b = float(mine.get("biot_coefficient") or 0.0)
     if b == 0.0:
         _log.info(f"[{role}] fixed-stress: b = 0, nothing to stabilise")
         return
     beta = b * b / float(k_dr)
     solver.set_fixed_stress(beta)
-    _log.info(f"[{role}] fixed-stress split: beta = b^2/K_dr = {beta:.4g} 1/Pa "
-              f"(K_dr = {float(k_dr):.4g} Pa)")
+    _log.info(
+        f"[{role}] fixed-stress split: beta = b^2/K_dr = {beta:.4g} 1/Pa "
+        f"(K_dr = {float(k_dr):.4g} Pa)"
+    )
 
 
 def _error_text(exc: BaseException) -> str:
@@ -583,8 +660,12 @@ def _same(a, b) -> bool:
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
     if isinstance(a, dict) and isinstance(b, dict):
         return set(a) == set(b) and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
-            and not isinstance(a, bool) and not isinstance(b, bool):
+    if (
+        isinstance(a, (int, float))
+        and isinstance(b, (int, float))
+        and not isinstance(a, bool)
+        and not isinstance(b, bool)
+    ):
         return abs(a - b) <= 1e-12 * max(abs(a), abs(b), 1e-300) or a == b
     return a == b
 
@@ -610,8 +691,10 @@ def main_guard(fn: Callable[[], object]) -> int:
             # HDF5 crashes (SIGSEGV) when it later releases a file whose write failed
             # for lack of space: say so and leave without running the finalizers; the
             # peer has had the abort
-            _log.error(f"error: no space left on device while writing results ({exc}); free space "
-                       "or choose another --out (the results file may be unreadable: HDF5 does not survive a failed write)")
+            _log.error(
+                f"error: no space left on device while writing results ({exc}); free space "
+                "or choose another --out (the results file may be unreadable: HDF5 does not survive a failed write)"
+            )
             try:
                 sys.stderr.flush()
                 sys.stdout.flush()
@@ -628,8 +711,9 @@ def _disk_full(exc: BaseException) -> bool:
     seen = 0
     while exc is not None and seen < 8:
         # h5py raises ENOSPC as OSError, or as RuntimeError quoting HDF5's errno
-        if (isinstance(exc, OSError) and exc.errno == errno.ENOSPC) or \
-                "No space left on device" in str(exc):
+        if (
+            isinstance(exc, OSError) and exc.errno == errno.ENOSPC
+        ) or "No space left on device" in str(exc):
             return True
         exc, seen = exc.__cause__ or exc.__context__, seen + 1
     return False

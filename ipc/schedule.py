@@ -49,8 +49,7 @@ class Timeouts:
     step: float | None = None
 
     def to_dict(self) -> dict:
-        return {"open": self.open, "io": self.io, "heartbeat": self.heartbeat,
-                "step": self.step}
+        return {"open": self.open, "io": self.io, "heartbeat": self.heartbeat, "step": self.step}
 
 
 @dataclass(frozen=True)
@@ -73,10 +72,15 @@ class Iteration:
     filter_eps: float = 1e-2
 
     def to_dict(self) -> dict:
-        return {"acceleration": self.acceleration, "tol": self.tol,
-                "max_iterations": self.max_iterations,
-                "on_max_iterations": self.on_max_iterations, "relaxation": self.relaxation,
-                "reuse": self.reuse, "filter_eps": self.filter_eps}
+        return {
+            "acceleration": self.acceleration,
+            "tol": self.tol,
+            "max_iterations": self.max_iterations,
+            "on_max_iterations": self.on_max_iterations,
+            "relaxation": self.relaxation,
+            "reuse": self.reuse,
+            "filter_eps": self.filter_eps,
+        }
 
 
 @dataclass(frozen=True)
@@ -115,8 +119,9 @@ class Schedule:
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
         if self.stabilization not in STABILIZATIONS:
-            raise ValueError(f"stabilization must be one of {STABILIZATIONS}, "
-                             f"got {self.stabilization!r}")
+            raise ValueError(
+                f"stabilization must be one of {STABILIZATIONS}, got {self.stabilization!r}"
+            )
         object.__setattr__(self, "sync_times", st)
         object.__setattr__(self, "output_times", ot)
         tol = TIME_TOL * max(self.t_sim, 1e-300)
@@ -146,35 +151,52 @@ class Schedule:
         stabilization = sec.get_str("stabilization", "none", choices=STABILIZATIONS)
         k_dr = None
         if sec.has("drained_bulk_modulus"):
-            k_dr = sec.get_float("drained_bulk_modulus", min_exclusive=0.0, typical=(1e5, 1e13),
-                                 unit="Pa")
+            k_dr = sec.get_float(
+                "drained_bulk_modulus", min_exclusive=0.0, typical=(1e5, 1e13), unit="Pa"
+            )
             if stabilization != "fixed-stress":
-                raise sec.error("drained_bulk_modulus", 'is used only with stabilization = '
-                                '"fixed-stress"; remove it or set that')
+                raise sec.error(
+                    "drained_bulk_modulus",
+                    'is used only with stabilization = "fixed-stress"; remove it or set that',
+                )
         iteration = Iteration()
-        it_keys = ("acceleration", "tol", "max_iterations", "on_max_iterations",
-                   "relaxation", "reuse", "filter_eps")
+        it_keys = (
+            "acceleration",
+            "tol",
+            "max_iterations",
+            "on_max_iterations",
+            "relaxation",
+            "reuse",
+            "filter_eps",
+        )
         if scheme == "implicit":
             iteration = Iteration(
-                acceleration=sec.get_str("acceleration", Iteration.acceleration,
-                                         choices=ACCELERATIONS),
+                acceleration=sec.get_str(
+                    "acceleration", Iteration.acceleration, choices=ACCELERATIONS
+                ),
                 tol=sec.get_float("tol", Iteration.tol, min_exclusive=0.0, max=0.5),
-                max_iterations=_bounded_int(sec, "max_iterations", Iteration.max_iterations,
-                                            1, 10_000),
-                on_max_iterations=sec.get_str("on_max_iterations",
-                                              Iteration.on_max_iterations,
-                                              choices=ON_MAX_ITERATIONS),
-                relaxation=sec.get_float("relaxation", Iteration.relaxation,
-                                         min_exclusive=0.0, max=1.0),
+                max_iterations=_bounded_int(
+                    sec, "max_iterations", Iteration.max_iterations, 1, 10_000
+                ),
+                on_max_iterations=sec.get_str(
+                    "on_max_iterations", Iteration.on_max_iterations, choices=ON_MAX_ITERATIONS
+                ),
+                relaxation=sec.get_float(
+                    "relaxation", Iteration.relaxation, min_exclusive=0.0, max=1.0
+                ),
                 reuse=_bounded_int(sec, "reuse", Iteration.reuse, 0, 1000),
-                filter_eps=sec.get_float("filter_eps", Iteration.filter_eps,
-                                         min_exclusive=0.0, max=1.0),
+                filter_eps=sec.get_float(
+                    "filter_eps", Iteration.filter_eps, min_exclusive=0.0, max=1.0
+                ),
             )
         else:
             for key in it_keys:
                 if sec.has(key):
-                    raise sec.error(key, 'is a setting of scheme = "implicit" (the window '
-                                    'iteration); remove it or set scheme = "implicit"')
+                    raise sec.error(
+                        key,
+                        'is a setting of scheme = "implicit" (the window '
+                        'iteration); remove it or set scheme = "implicit"',
+                    )
         checkpoint_every = sec.get_int("checkpoint_every", 0, min=0)
         tol = TIME_TOL * t_sim
 
@@ -206,11 +228,11 @@ class Schedule:
         if sec.has("timeouts"):
             ts = sec.subsection("timeouts")
             timeouts = Timeouts(
-                open=ts.get_float("open", Timeouts.open, min_exclusive=0.0, max=1e7,
-                              unit="s"),
+                open=ts.get_float("open", Timeouts.open, min_exclusive=0.0, max=1e7, unit="s"),
                 io=ts.get_float("io", Timeouts.io, min_exclusive=0.0, max=1e7, unit="s"),
-                heartbeat=ts.get_float("heartbeat", Timeouts.heartbeat, min_exclusive=0.0,
-                                       max=1e7, unit="s"),
+                heartbeat=ts.get_float(
+                    "heartbeat", Timeouts.heartbeat, min_exclusive=0.0, max=1e7, unit="s"
+                ),
                 step=ts.get_float("step", None, min_exclusive=0.0, max=1e7, unit="s"),
             )
             ts.reject_unknown()
@@ -221,10 +243,18 @@ class Schedule:
                     f"not taken for a hung one; got {timeouts.heartbeat:g} s",
                 )
         sec.reject_unknown()
-        return cls(t_sim=t_sim, k_time=k_time, sync_times=sync, scheme=scheme,
-                   output_times=out, timeouts=timeouts, stabilization=stabilization,
-                   drained_bulk_modulus=k_dr, iteration=iteration,
-                   checkpoint_every=checkpoint_every)
+        return cls(
+            t_sim=t_sim,
+            k_time=k_time,
+            sync_times=sync,
+            scheme=scheme,
+            output_times=out,
+            timeouts=timeouts,
+            stabilization=stabilization,
+            drained_bulk_modulus=k_dr,
+            iteration=iteration,
+            checkpoint_every=checkpoint_every,
+        )
 
     # ------------------------------------------------------------------ queries
     @property
@@ -267,9 +297,12 @@ class Schedule:
         dts = np.diff(self.sync_times)
         return (
             f"coupling: scheme={self.scheme}"
-            + (f" ({self.iteration.acceleration}, tol {self.iteration.tol:g}, "
-               f"<= {self.iteration.max_iterations} iterations)"
-               if self.scheme == "implicit" else "")
+            + (
+                f" ({self.iteration.acceleration}, tol {self.iteration.tol:g}, "
+                f"<= {self.iteration.max_iterations} iterations)"
+                if self.scheme == "implicit"
+                else ""
+            )
             + f", stabilization={self.stabilization}, {self.n_steps} steps over t_sim={self.t_sim:g} s "
             f"(mech time; dt_sync {dts.min():g}..{dts.max():g} s), k_time={self.k_time:g}, "
             f"{self.output_times.size} output time(s)"

@@ -82,9 +82,13 @@ class _Scheme:
 
     def stats(self) -> dict:
         it = np.asarray(self.iterations or [1])
-        return {"windows": len(self.iterations), "iterations_mean": float(it.mean()),
-                "iterations_max": int(it.max()), "iterations_total": int(it.sum()),
-                "windows_not_converged": len(self.not_converged)}
+        return {
+            "windows": len(self.iterations),
+            "iterations_mean": float(it.mean()),
+            "iterations_max": int(it.max()),
+            "iterations_total": int(it.sum()),
+            "windows_not_converged": len(self.not_converged),
+        }
 
     def state(self) -> dict:
         """What a restart checkpoint needs of the scheme (at a window's end)."""
@@ -97,8 +101,9 @@ class _Scheme:
         """Continue after the window of a :meth:`state` (instead of :meth:`initialize`)."""
         self.k = int(np.asarray(st["k"])[0])
         self.iterations = [int(x) for x in np.asarray(st["iterations"])]
-        pending = {k[len("pending_"):]: np.array(v) for k, v in st.items()
-                   if k.startswith("pending_")}
+        pending = {
+            k[len("pending_") :]: np.array(v) for k, v in st.items() if k.startswith("pending_")
+        }
         self._pending = pending or None
 
 
@@ -168,8 +173,9 @@ class ImplicitSerial(GaussSeidel):
         super().__init__(solver, schedule, sync, log)
         it = schedule.iteration
         self.settings = it
-        self.acceleration = make_acceleration(it.acceleration, it.relaxation, it.reuse,
-                                              it.filter_eps)
+        self.acceleration = make_acceleration(
+            it.acceleration, it.relaxation, it.reuse, it.filter_eps
+        )
         self._checkpoint: dict | None = None
         self._converged = False
         self._m_prev: dict | None = None
@@ -199,8 +205,9 @@ class ImplicitSerial(GaussSeidel):
 
     def write(self) -> None:
         if self.role == "mech":
-            self.sync.send_fields(self.solver, self.k, wait=True,
-                                  meta={"iteration": self.iteration})
+            self.sync.send_fields(
+                self.solver, self.k, wait=True, meta={"iteration": self.iteration}
+            )
             return
         x_hat = np.array(self.solver.fields_out()["pressure"], dtype=np.float64)
         x = np.asarray(self._received["pressure_applied"], dtype=np.float64)
@@ -209,32 +216,44 @@ class ImplicitSerial(GaussSeidel):
         self.residuals.append(r)
         # x = H(x) is the window's fixed point; from the second iteration on the
         # mechanical fields must have settled too (a per-field test, as preCICE's)
-        converged = r <= self.settings.tol and (self.iteration == 0
-                                                or mech_change <= self.settings.tol)
+        converged = r <= self.settings.tol and (
+            self.iteration == 0 or mech_change <= self.settings.tol
+        )
         last = self.iteration + 1 >= self.settings.max_iterations
         if converged or last:
             if not converged:
                 self.not_converged.append(self.k)
-                text = (f"[flow] window {self.k} (t = {self.t_next:g} s) not converged after "
-                        f"{self.iteration + 1} iterations: pressure residual {r:.2e}, "
-                        f"mechanics change {mech_change:.2e} (tol {self.settings.tol:g})")
+                text = (
+                    f"[flow] window {self.k} (t = {self.t_next:g} s) not converged after "
+                    f"{self.iteration + 1} iterations: pressure residual {r:.2e}, "
+                    f"mechanics change {mech_change:.2e} (tol {self.settings.tol:g})"
+                )
                 if self.settings.on_max_iterations == "error":
-                    raise CouplingNotConverged(text + "; raise [coupling] max_iterations or "
-                                               "tol, or set on_max_iterations = \"warn\"")
-                self.log(text + "; going on (on_max_iterations = \"warn\")")
+                    raise CouplingNotConverged(
+                        text + "; raise [coupling] max_iterations or "
+                        'tol, or set on_max_iterations = "warn"'
+                    )
+                self.log(text + '; going on (on_max_iterations = "warn")')
             self._converged = True
             self.acceleration.end_window()
             out = x_hat
         else:
             self._converged = False
             out = self.acceleration.next(x, x_hat)
-        self.sync.send_fields(self.solver, self.k, wait=True, fields={"pressure": out},
-                              meta={"iteration": self.iteration, "converged": self._converged})
+        self.sync.send_fields(
+            self.solver,
+            self.k,
+            wait=True,
+            fields={"pressure": out},
+            meta={"iteration": self.iteration, "converged": self._converged},
+        )
 
     def _mech_change(self) -> float:
         m = self._received
-        prev, self._m_prev = self._m_prev, {k: np.array(v) for k, v in m.items()
-                                            if k != "pressure_applied"}
+        prev, self._m_prev = (
+            self._m_prev,
+            {k: np.array(v) for k, v in m.items() if k != "pressure_applied"},
+        )
         if prev is None:
             return 0.0
         worst = 0.0
@@ -276,8 +295,9 @@ class ImplicitSerial(GaussSeidel):
         super().load_state(st)
         if self.role == "mech":
             self.solver.hold_next_window_pressure = True
-        self.acceleration.load_state({k[len("acceleration_"):]: v for k, v in st.items()
-                                      if k.startswith("acceleration_")})
+        self.acceleration.load_state(
+            {k[len("acceleration_") :]: v for k, v in st.items() if k.startswith("acceleration_")}
+        )
 
 
 SCHEMES = {"jacobi": Jacobi, "gauss-seidel": GaussSeidel, "implicit": ImplicitSerial}

@@ -96,8 +96,14 @@ def encode(msg: Message, max_payload: int = MAX_PAYLOAD) -> tuple[bytes, list[me
             f"message of {total} bytes exceeds the frame limit of {max_payload} bytes"
         )
     header = msgpack.packb(
-        {"v": PROTOCOL_VERSION, "type": msg.type, "step": int(msg.step),
-         "time": float(msg.time), "meta": msg.meta, "arrays": descr},
+        {
+            "v": PROTOCOL_VERSION,
+            "type": msg.type,
+            "step": int(msg.step),
+            "time": float(msg.time),
+            "meta": msg.meta,
+            "arrays": descr,
+        },
         use_bin_type=True,
     )
     if len(header) > MAX_HEADER:
@@ -130,15 +136,23 @@ def parse_prefix(prefix: bytes, max_payload: int = MAX_PAYLOAD) -> tuple[int, in
     return hlen, plen
 
 
-def parse_header(raw: bytes, payload_len: int) -> tuple[dict, list[tuple[str, np.dtype, tuple, int]]]:
+def parse_header(
+    raw: bytes, payload_len: int
+) -> tuple[dict, list[tuple[str, np.dtype, tuple, int]]]:
     """Unpack and check a header; return it and its array descriptors."""
     if len(raw) > MAX_HEADER:
         raise ProtocolError(f"oversized header: {len(raw)} bytes, limit {MAX_HEADER}")
     try:
         h = msgpack.unpackb(
-            raw, raw=False, strict_map_key=True, use_list=True,
-            max_str_len=MAX_HEADER, max_bin_len=MAX_HEADER,
-            max_array_len=1 << 16, max_map_len=1 << 12, max_ext_len=0,
+            raw,
+            raw=False,
+            strict_map_key=True,
+            use_list=True,
+            max_str_len=MAX_HEADER,
+            max_bin_len=MAX_HEADER,
+            max_array_len=1 << 16,
+            max_map_len=1 << 12,
+            max_ext_len=0,
         )
     except Exception as exc:  # msgpack raises several unrelated types
         raise ProtocolError(f"malformed frame: header is not valid msgpack ({exc})") from None
@@ -158,8 +172,11 @@ def parse_header(raw: bytes, payload_len: int) -> tuple[dict, list[tuple[str, np
         )
     if isinstance(h["step"], bool) or not isinstance(h["step"], int):
         raise ProtocolError(f"malformed frame: step expected an int, got {h['step']!r}")
-    if isinstance(h["time"], bool) or not isinstance(h["time"], (int, float)) \
-            or not math.isfinite(h["time"]):
+    if (
+        isinstance(h["time"], bool)
+        or not isinstance(h["time"], (int, float))
+        or not math.isfinite(h["time"])
+    ):
         raise ProtocolError(f"malformed frame: time expected a finite number, got {h['time']!r}")
     if not isinstance(h["meta"], dict):
         raise ProtocolError("malformed frame: meta expected a map")
@@ -169,14 +186,19 @@ def parse_header(raw: bytes, payload_len: int) -> tuple[dict, list[tuple[str, np
     out, total = [], 0
     for d in arrays:
         if not (isinstance(d, list) and len(d) == 4 and isinstance(d[0], str)):
-            raise ProtocolError(f"malformed frame: array descriptor expected [name, dtype, shape, nbytes], got {d!r}")
+            raise ProtocolError(
+                f"malformed frame: array descriptor expected [name, dtype, shape, nbytes], got {d!r}"
+            )
         name, dt, shape, nbytes = d
         if dt not in DTYPES:
             raise ProtocolError(
                 f"array {name!r}: dtype expected one of {', '.join(DTYPES)}, got {dt!r}"
             )
-        if not isinstance(shape, list) or len(shape) > 8 or not all(
-                isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in shape):
+        if (
+            not isinstance(shape, list)
+            or len(shape) > 8
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in shape)
+        ):
             raise ProtocolError(f"array {name!r}: shape expected non-negative ints, got {shape!r}")
         dtype = np.dtype(dt)
         expect = math.prod(shape) * dtype.itemsize
@@ -196,8 +218,9 @@ def parse_header(raw: bytes, payload_len: int) -> tuple[dict, list[tuple[str, np
 
 
 def message_from(h: dict, arrays: dict[str, np.ndarray]) -> Message:
-    return Message(type=h["type"], step=h["step"], time=float(h["time"]),
-                   fields=arrays, meta=h["meta"])
+    return Message(
+        type=h["type"], step=h["step"], time=float(h["time"]), fields=arrays, meta=h["meta"]
+    )
 
 
 def decode_bytes(frame: bytes, max_payload: int = MAX_PAYLOAD) -> Message:
@@ -207,12 +230,12 @@ def decode_bytes(frame: bytes, max_payload: int = MAX_PAYLOAD) -> Message:
         raise ProtocolError(
             f"malformed frame: expected {PREFIX_SIZE + hlen + plen} bytes, got {len(frame)}"
         )
-    h, descr = parse_header(frame[PREFIX_SIZE:PREFIX_SIZE + hlen], plen)
+    h, descr = parse_header(frame[PREFIX_SIZE : PREFIX_SIZE + hlen], plen)
     off = PREFIX_SIZE + hlen
     arrays = {}
     for name, dtype, shape, nb in descr:
         a = np.empty(shape, dtype=dtype)
-        memoryview(a).cast("B")[:] = frame[off:off + nb] if nb else b""
+        memoryview(a).cast("B")[:] = frame[off : off + nb] if nb else b""
         arrays[name] = a
         off += nb
     return message_from(h, arrays)

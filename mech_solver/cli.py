@@ -29,8 +29,13 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 _log = logging.getLogger(__name__)
 
 
-def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | None,
-        resume_from: int | None = None) -> dict:
+def run(
+    case_path: str,
+    mesh_path: str | None,
+    out: str | None,
+    coupled: str | None,
+    resume_from: int | None = None,
+) -> dict:
     """The body of ``mldpm-mech`` (also callable from Python and tests)."""
     import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
     from ipc.progress import Progress
@@ -58,40 +63,64 @@ def run(case_path: str, mesh_path: str | None, out: str | None, coupled: str | N
 
         mesh, cached = mesh_for_case(case)
         mesh_path = str(cached)
-    _log.info(f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
-              f"{mesh.facets.n} facets ({time.monotonic() - t0:.1f} s)")
+    _log.info(
+        f"[mech] mesh {mesh_path}: {mesh.particles.n} particles, {mesh.tets.n} tets, "
+        f"{mesh.facets.n} facets ({time.monotonic() - t0:.1f} s)"
+    )
     out_dir = Path(out) if out else Path(case_path).with_suffix("").name + "-out"
-    solver = MechSolver(case, mesh, out_dir, schedule=schedule,
-                        progress=Progress("mech", t_end=schedule.t_sim))
+    solver = MechSolver(
+        case, mesh, out_dir, schedule=schedule, progress=Progress("mech", t_end=schedule.t_sim)
+    )
     del mesh  # the solver keeps what it needs (StepMesh after initialize)
-    _log.info(f"[mech] dt = {solver.dt:.4g} s (stable limit {solver.dt_stable:.4g} s, "
-              f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
-              f"; results in {out_dir}/mech.h5")
+    _log.info(
+        f"[mech] dt = {solver.dt:.4g} s (stable limit {solver.dt_stable:.4g} s, "
+        f"mass scale {solver.settings.time.mass_scale:g}, added mass {solver.added_mass:.4g} kg)"
+        f"; results in {out_dir}/mech.h5"
+    )
     if coupled:
         result = run_coupled(solver, schedule, Path(coupled), "mech", resume_from=resume_from)
     else:
         result = run_standalone(solver, schedule)
     s = result.get("solver", {}) if isinstance(result, dict) else {}
     if s:
-        _log.info(f"[mech] done: {s.get('steps')} steps to t = {s.get('t'):.4g} s in "
-                  f"{s.get('wall', 0.0):.1f} s ({s.get('facet_updates_per_s', 0.0):.3g} facet updates/s)"
-                  f"; energy: external {s.get('energy_external', 0.0):.4g} J, elastic "
-                  f"{s.get('energy_elastic', 0.0):.4g} J, dissipated "
-                  f"{s.get('energy_dissipated', 0.0):.4g} J, kinetic {s.get('energy_kinetic', 0.0):.4g}"
-                  f" J, damping {s.get('energy_damping', 0.0):.4g} J")
+        _log.info(
+            f"[mech] done: {s.get('steps')} steps to t = {s.get('t'):.4g} s in "
+            f"{s.get('wall', 0.0):.1f} s ({s.get('facet_updates_per_s', 0.0):.3g} facet updates/s)"
+            f"; energy: external {s.get('energy_external', 0.0):.4g} J, elastic "
+            f"{s.get('energy_elastic', 0.0):.4g} J, dissipated "
+            f"{s.get('energy_dissipated', 0.0):.4g} J, kinetic {s.get('energy_kinetic', 0.0):.4g}"
+            f" J, damping {s.get('energy_damping', 0.0):.4g} J"
+        )
     return result
 
 
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("case", type=click.Path(dir_okay=False))
-@click.option("--mesh", "mesh_path", type=click.Path(dir_okay=False), default=None,
-              help="mesh.h5 to use (default: build/cache from the case's [mesh]).")
-@click.option("--out", type=click.Path(file_okay=False), default=None,
-              help="output directory for mech.h5 / mech.xdmf (default: CASE-out).")
-@click.option("--coupled", type=click.Path(file_okay=False), default=None,
-              help="FIFO directory of a coupled run (set by mldpm-run).")
-@click.option("--resume-from", type=int, default=None,
-              help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume).")
+@click.option(
+    "--mesh",
+    "mesh_path",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="mesh.h5 to use (default: build/cache from the case's [mesh]).",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="output directory for mech.h5 / mech.xdmf (default: CASE-out).",
+)
+@click.option(
+    "--coupled",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="FIFO directory of a coupled run (set by mldpm-run).",
+)
+@click.option(
+    "--resume-from",
+    type=int,
+    default=None,
+    help="restart a coupled run from its checkpoint at this sync point (mldpm-run --resume).",
+)
 def main(case, mesh_path, out, coupled, resume_from):
     """Run the explicit LDPM of CASE (a TOML case file)."""
     from ipc.runner import main_guard

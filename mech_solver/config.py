@@ -32,7 +32,15 @@ NJIT_PARALLEL = MECH_NJIT_PARALLEL
 #: flags for serial kernels and scalar helpers
 NJIT_SERIAL = MECH_NJIT_SERIAL
 
-__all__ = ["CACHE", "FASTMATH", "LAW_NJIT", "LAW_NJIT_INLINE", "LAW_NJIT_PARALLEL",
-           "NJIT_PARALLEL", "NJIT_SERIAL", "PARALLEL"]
+__all__ = [
+    "CACHE",
+    "FASTMATH",
+    "LAW_NJIT",
+    "LAW_NJIT_INLINE",
+    "LAW_NJIT_PARALLEL",
+    "NJIT_PARALLEL",
+    "NJIT_SERIAL",
+    "PARALLEL",
+]
 
 refresh_stale_caches(Path(__file__).resolve().parent)

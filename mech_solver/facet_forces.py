@@ -43,8 +43,19 @@ from .kinematics import _jump, _tet_volume_change
 from .law.kernel import facet_law
 
 #: columns of the packed per-facet geometry row
-GEOM_COLUMNS = ("nx", "ny", "nz", "mx", "my", "mz", "cx", "cy", "cz", "projected_area",
-                "edge_length")
+GEOM_COLUMNS = (
+    "nx",
+    "ny",
+    "nz",
+    "mx",
+    "my",
+    "mz",
+    "cx",
+    "cy",
+    "cz",
+    "projected_area",
+    "edge_length",
+)
 N_GEOM = len(GEOM_COLUMNS)
 
 
@@ -114,8 +125,22 @@ def _frame_strains(g, k, jx, jy, jz):
 
 
 @njit(**NJIT_PARALLEL)
-def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, params, history,
-                         acc, record, rec_strain, rec_traction, rec_opening, rec_ev):
+def _facet_forces_chunks(
+    dof,
+    coords,
+    facet_local,
+    geom,
+    tet_nodes,
+    tet_grad,
+    params,
+    history,
+    acc,
+    record,
+    rec_strain,
+    rec_traction,
+    rec_opening,
+    rec_ev,
+):
     """Fused strain -> law -> force loop over tets; forces into per-chunk slabs ``acc``.
 
     A tet's 12 facets join only its 4 nodes, so the nodes' motion is read once
@@ -136,7 +161,7 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
     for c in prange(n_chunks):
         a = acc[c]
         a[:, :] = 0.0
-        loc = np.empty((4, 12))      # w (3), theta (3), force sum (3), sum of c x F (3)
+        loc = np.empty((4, 12))  # w (3), theta (3), force sum (3), sum of c x F (3)
         t0 = (n_tets * c) // n_chunks
         t1 = (n_tets * (c + 1)) // n_chunks
         for t in range(t0, t1):
@@ -176,8 +201,9 @@ def _facet_forces_chunks(dof, coords, facet_local, geom, tet_nodes, tet_grad, pa
                 jx = loc[lj, 0] - loc[li, 0] + dty * cz - dtz * cy
                 jy = loc[lj, 1] - loc[li, 1] + dtz * cx - dtx * cz
                 jz = loc[lj, 2] - loc[li, 2] + dtx * cy - dty * cx
-                (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz,
-                 ell) = _frame_strains(geom, k, jx, jy, jz)
+                (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, ell) = _frame_strains(
+                    geom, k, jx, jy, jz
+                )
                 tN, tM, tL, dN, dM, dL = facet_law(eN, eM, eL, dv, ell, params, history, k)
                 A = geom[k, 9]
                 fx = A * (tN * nx + tM * mx + tL * lx)
@@ -247,8 +273,9 @@ def _sum_chunks(acc, f):
 
 
 @njit(**NJIT_PARALLEL)
-def _facet_forces_store(dof, coords, facet_particles, geom, tet_nodes, tet_grad, params, history,
-                        force):
+def _facet_forces_store(
+    dof, coords, facet_particles, geom, tet_nodes, tet_grad, params, history, force
+):
     """The same fused loop, writing each facet's force ``A t`` to ``force`` (n_facets, 3)."""
     n_tets = tet_nodes.shape[0]
     for t in prange(n_tets):
@@ -257,8 +284,9 @@ def _facet_forces_store(dof, coords, facet_particles, geom, tet_nodes, tet_grad,
             k = 12 * t + q
             i = facet_particles[k, 0]
             j = facet_particles[k, 1]
-            (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz,
-             ell) = _strains(dof, coords, i, j, geom, k)
+            (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz, ell) = _strains(
+                dof, coords, i, j, geom, k
+            )
             tN, tM, tL, _, _, _ = facet_law(eN, eM, eL, dv, ell, params, history, k)
             A = geom[k, 9]
             force[k, 0] = A * (tN * nx + tM * mx + tL * lx)
@@ -315,7 +343,7 @@ def particle_facet_csr(facet_particles: np.ndarray, n_particles: int):
     entries : (2 n_facets,) int64, ``2 k + side``
     """
     nf = facet_particles.shape[0]
-    owner = facet_particles.reshape(-1)                  # facet k side s at 2k + s
+    owner = facet_particles.reshape(-1)  # facet k side s at 2k + s
     order = np.argsort(owner, kind="stable")
     counts = np.bincount(owner, minlength=n_particles)
     ptr = np.zeros(n_particles + 1, dtype=np.int64)
@@ -340,8 +368,9 @@ def _elastic_forces_chunks(dof, coords, facet_particles, geom, E_N, E_T, acc):
         for k in range(k0, k1):
             i = facet_particles[k, 0]
             j = facet_particles[k, 1]
-            (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz,
-             ell) = _strains(dof, coords, i, j, geom, k)
+            (eN, eM, eL, nx, ny, nz, mx, my, mz, lx, ly, lz, cx, cy, cz, ell) = _strains(
+                dof, coords, i, j, geom, k
+            )
             A = geom[k, 9]
             tN = E_N * eN
             tM = E_T * eM
@@ -364,8 +393,18 @@ def _pressure_forces_chunks(coords, facet_particles, geom, pressure, biot, acc):
         k1 = (nf * (c + 1)) // n_chunks
         for k in range(k0, k1):
             s = -biot * pressure[k // 12] * geom[k, 9]
-            _add_pair(a, facet_particles[k, 0], facet_particles[k, 1], geom[k, 6], geom[k, 7],
-                      geom[k, 8], coords, s * geom[k, 0], s * geom[k, 1], s * geom[k, 2])
+            _add_pair(
+                a,
+                facet_particles[k, 0],
+                facet_particles[k, 1],
+                geom[k, 6],
+                geom[k, 7],
+                geom[k, 8],
+                coords,
+                s * geom[k, 0],
+                s * geom[k, 1],
+                s * geom[k, 2],
+            )
 
 
 class FacetArrays(NamedTuple):
@@ -463,8 +502,15 @@ class FacetSystem:
     n_chunks : slabs of the "chunks" scheme; default 2x the numba threads
     """
 
-    def __init__(self, mesh, params, history, shape_gradients, scatter: str = "chunks",
-                 n_chunks: int | None = None):
+    def __init__(
+        self,
+        mesh,
+        params,
+        history,
+        shape_gradients,
+        scatter: str = "chunks",
+        n_chunks: int | None = None,
+    ):
         import numba
 
         f = mesh.facets
@@ -496,7 +542,7 @@ class FacetSystem:
             self._ptr, self._entries = particle_facet_csr(f.particles, self.n_particles)
             self._force = np.zeros((f.n, 3))
             self._acc1 = np.zeros((1, self.n_particles, 6))
-        else:                     # typed placeholders for the step driver's csr branch
+        else:  # typed placeholders for the step driver's csr branch
             self._ptr = np.zeros(1, dtype=np.int64)
             self._entries = np.zeros(0, dtype=np.int64)
             self._force = np.zeros((0, 3))
@@ -510,10 +556,20 @@ class FacetSystem:
     # ------------------------------------------------------------------
     def kernel_arrays(self) -> tuple[FacetArrays, FacetScratch, FacetRecord]:
         """This loop's arrays grouped as the step driver takes them (no copies)."""
-        return (FacetArrays(self.coords, self.facet_local, self.facet_particles, self.geom,
-                            self.tet_nodes, self.tet_grad, self.params, self.history),
-                FacetScratch(self._acc, self._force, self._ptr, self._entries, self._acc1),
-                FacetRecord(self.strain, self.traction, self.opening, self.volumetric_strain))
+        return (
+            FacetArrays(
+                self.coords,
+                self.facet_local,
+                self.facet_particles,
+                self.geom,
+                self.tet_nodes,
+                self.tet_grad,
+                self.params,
+                self.history,
+            ),
+            FacetScratch(self._acc, self._force, self._ptr, self._entries, self._acc1),
+            FacetRecord(self.strain, self.traction, self.opening, self.volumetric_strain),
+        )
 
     def slabs(self, dof: np.ndarray, record: bool = False) -> np.ndarray:
         """Run the fused facet loop; return force slabs whose sum over axis 0 is the force.
@@ -527,14 +583,34 @@ class FacetSystem:
         :attr:`volumetric_strain`.
         """
         if self.scatter == "chunks" or record:
-            _facet_forces_chunks(dof, self.coords, self.facet_local, self.geom,
-                                 self.tet_nodes, self.tet_grad, self.params, self.history,
-                                 self._acc, record, self.strain, self.traction, self.opening,
-                                 self.volumetric_strain)
+            _facet_forces_chunks(
+                dof,
+                self.coords,
+                self.facet_local,
+                self.geom,
+                self.tet_nodes,
+                self.tet_grad,
+                self.params,
+                self.history,
+                self._acc,
+                record,
+                self.strain,
+                self.traction,
+                self.opening,
+                self.volumetric_strain,
+            )
             return self._acc
-        _facet_forces_store(dof, self.coords, self.facet_particles, self.geom,
-                            self.tet_nodes, self.tet_grad, self.params, self.history,
-                            self._force)
+        _facet_forces_store(
+            dof,
+            self.coords,
+            self.facet_particles,
+            self.geom,
+            self.tet_nodes,
+            self.tet_grad,
+            self.params,
+            self.history,
+            self._force,
+        )
         _gather_csr(self._force, self.geom, self.coords, self._ptr, self._entries, self._acc1[0])
         return self._acc1
 
@@ -545,25 +621,35 @@ class FacetSystem:
         """
         _sum_chunks(self.slabs(dof, record), out)
 
-    def elastic_forces(self, dof: np.ndarray, E_N: float, E_T: float,
-                       out: np.ndarray | None = None) -> np.ndarray:
+    def elastic_forces(
+        self, dof: np.ndarray, E_N: float, E_T: float, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """Linear elastic facet forces (Eq. 2, no history) [N, N m]."""
         if out is None:
             out = np.empty((self.n_particles, 6))
-        _elastic_forces_chunks(np.ascontiguousarray(dof, dtype=np.float64), self.coords,
-                               self.facet_particles, self.geom, E_N, E_T, self._acc)
+        _elastic_forces_chunks(
+            np.ascontiguousarray(dof, dtype=np.float64),
+            self.coords,
+            self.facet_particles,
+            self.geom,
+            E_N,
+            E_T,
+            self._acc,
+        )
         _sum_chunks(self._acc, out)
         return out
 
-    def pressure_forces(self, pressure: np.ndarray, biot: float,
-                        out: np.ndarray | None = None) -> np.ndarray:
+    def pressure_forces(
+        self, pressure: np.ndarray, biot: float, out: np.ndarray | None = None
+    ) -> np.ndarray:
         """Forces and moments of the Biot term -b p n A (Eq. 8) for tet pressures [Pa]."""
         pressure = np.ascontiguousarray(pressure, dtype=np.float64)
         if pressure.shape != (self.n_tets,):
             raise ValueError(f"pressure must have shape ({self.n_tets},), got {pressure.shape}")
         if out is None:
             out = np.empty((self.n_particles, 6))
-        _pressure_forces_chunks(self.coords, self.facet_particles, self.geom, pressure,
-                                float(biot), self._acc)
+        _pressure_forces_chunks(
+            self.coords, self.facet_particles, self.geom, pressure, float(biot), self._acc
+        )
         _sum_chunks(self._acc, out)
         return out

@@ -266,36 +266,86 @@ def _run_block(n, dt, c, dyn, sup, loads, facets, scratch, csr, record_last, rec
         _impose_displacement(u, v, du, sup.dof, sup.bc_of, sup.g_u[k], dt)
         record = record_last and k == n - 1
         if csr and not record:
-            _facet_forces_store(u, fa.coords, fa.facet_particles, fa.geom, fa.tet_nodes,
-                                fa.tet_grad, fa.params, fa.history, sc.force)
+            _facet_forces_store(
+                u,
+                fa.coords,
+                fa.facet_particles,
+                fa.geom,
+                fa.tet_nodes,
+                fa.tet_grad,
+                fa.params,
+                fa.history,
+                sc.force,
+            )
             _gather_csr(sc.force, fa.geom, fa.coords, sc.ptr, sc.entries, sc.acc1[0])
             slabs = sc.acc1
         else:
-            _facet_forces_chunks(u, fa.coords, fa.facet_local, fa.geom, fa.tet_nodes, fa.tet_grad,
-                                 fa.params, fa.history, sc.acc, record, rec.strain, rec.traction,
-                                 rec.opening, rec.volumetric_strain)
+            _facet_forces_chunks(
+                u,
+                fa.coords,
+                fa.facet_local,
+                fa.geom,
+                fa.tet_nodes,
+                fa.tet_grad,
+                fa.params,
+                fa.history,
+                sc.acc,
+                record,
+                rec.strain,
+                rec.traction,
+                rec.opening,
+                rec.volumetric_strain,
+            )
             slabs = sc.acc
-        wi, we, wd, ke = _finish_step(slabs, loads.weights[k], loads.basis, dyn.f_int, dyn.f_ext,
-                                      f, v, du, mass, inv_mass, c, dt)
-        wr, dke = _impose_velocity_energy(v, f, mass, du, sup.dof, sup.bc_of, sup.g_v[k], dt,
-                                          dyn.reaction)
+        wi, we, wd, ke = _finish_step(
+            slabs,
+            loads.weights[k],
+            loads.basis,
+            dyn.f_int,
+            dyn.f_ext,
+            f,
+            v,
+            du,
+            mass,
+            inv_mass,
+            c,
+            dt,
+        )
+        wr, dke = _impose_velocity_energy(
+            v, f, mass, du, sup.dof, sup.bc_of, sup.g_v[k], dt, dyn.reaction
+        )
         energy[0] += wi
         energy[1] += we + wr
         energy[2] += wd
         energy[3] = ke + dke
 
 
-def run_block(n: int, dt: float, c: float, dyn: Dynamics, sup: Supports, loads: Loads,
-              facets: FacetArrays, scratch: FacetScratch, csr: bool, record_last: bool,
-              rec: FacetRecord, energy: np.ndarray) -> None:
+def run_block(
+    n: int,
+    dt: float,
+    c: float,
+    dyn: Dynamics,
+    sup: Supports,
+    loads: Loads,
+    facets: FacetArrays,
+    scratch: FacetScratch,
+    csr: bool,
+    record_last: bool,
+    rec: FacetRecord,
+    energy: np.ndarray,
+) -> None:
     """Checked entry to :func:`_run_block` (same arguments): shapes of the step tables."""
     n_p = dyn.u.shape[0]
     if sup.g_u.shape[0] < n or sup.g_v.shape != sup.g_u.shape or loads.weights.shape[0] < n:
-        raise ValueError(f"bc and load tables must have >= {n} rows, got {sup.g_u.shape}, "
-                         f"{sup.g_v.shape}, {loads.weights.shape}")
+        raise ValueError(
+            f"bc and load tables must have >= {n} rows, got {sup.g_u.shape}, "
+            f"{sup.g_v.shape}, {loads.weights.shape}"
+        )
     if loads.basis.shape[1:] != (n_p, 6) or loads.weights.shape[1] != loads.basis.shape[0]:
-        raise ValueError(f"load basis {loads.basis.shape} does not match weights "
-                         f"{loads.weights.shape} and {n_p} particles")
+        raise ValueError(
+            f"load basis {loads.basis.shape} does not match weights "
+            f"{loads.weights.shape} and {n_p} particles"
+        )
     if energy.shape != (4,):
         raise ValueError(f"energy must have shape (4,), got {energy.shape}")
     _run_block(n, dt, c, dyn, sup, loads, facets, scratch, csr, record_last, rec, energy)
@@ -353,8 +403,14 @@ class Energies:
         return self.internal - self.elastic
 
     def as_dict(self) -> dict:
-        return {"external": self.external, "internal": self.internal, "elastic": self.elastic,
-                "dissipated": self.dissipated, "kinetic": self.kinetic, "damping": self.damping}
+        return {
+            "external": self.external,
+            "internal": self.internal,
+            "elastic": self.elastic,
+            "dissipated": self.dissipated,
+            "kinetic": self.kinetic,
+            "damping": self.damping,
+        }
 
 
 @dataclass
@@ -386,6 +442,13 @@ class MechState:
     @classmethod
     def zeros(cls, n_particles: int) -> MechState:
         z = _zeros
-        return cls(u=z(n_particles), v=z(n_particles), du=z(n_particles), f=z(n_particles),
-                   f_int=z(n_particles), f_ext=z(n_particles), f_biot=z(n_particles),
-                   reaction=z(n_particles))
+        return cls(
+            u=z(n_particles),
+            v=z(n_particles),
+            du=z(n_particles),
+            f=z(n_particles),
+            f_int=z(n_particles),
+            f_ext=z(n_particles),
+            f_biot=z(n_particles),
+            reaction=z(n_particles),
+        )

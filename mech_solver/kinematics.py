@@ -66,8 +66,15 @@ def _jump(dof, coords, i, j, cx, cy, cz):
 def _facet_strains(dof, coords, facet_particles, centroid, normal, m, ell, out):
     """Strains (e_N, e_M, e_L) [-] of every facet into ``out`` (n_facets, 3)."""
     for k in prange(facet_particles.shape[0]):
-        jx, jy, jz = _jump(dof, coords, facet_particles[k, 0], facet_particles[k, 1],
-                           centroid[k, 0], centroid[k, 1], centroid[k, 2])
+        jx, jy, jz = _jump(
+            dof,
+            coords,
+            facet_particles[k, 0],
+            facet_particles[k, 1],
+            centroid[k, 0],
+            centroid[k, 1],
+            centroid[k, 2],
+        )
         nx, ny, nz = normal[k, 0], normal[k, 1], normal[k, 2]
         mx, my, mz = m[k, 0], m[k, 1], m[k, 2]
         lx = ny * mz - nz * my
@@ -86,9 +93,11 @@ def _tet_volumetric_strain(dof, tet_nodes, shape_gradients, out):
         s = 0.0
         for a in range(4):
             p = tet_nodes[t, a]
-            s += (dof[p, 0] * shape_gradients[t, 3 * a]
-                  + dof[p, 1] * shape_gradients[t, 3 * a + 1]
-                  + dof[p, 2] * shape_gradients[t, 3 * a + 2])
+            s += (
+                dof[p, 0] * shape_gradients[t, 3 * a]
+                + dof[p, 1] * shape_gradients[t, 3 * a + 1]
+                + dof[p, 2] * shape_gradients[t, 3 * a + 2]
+            )
         out[t] = s
 
 
@@ -116,8 +125,11 @@ def _tet_volume_change(dof, tet_nodes, shape_gradients, t):
     trace = h00 + h11 + h22
     # det(I + H) - 1 = tr H + I_2(H) + det H, summed without the cancellation of det - 1
     minors = (h11 * h22 - h12 * h21) + (h00 * h22 - h02 * h20) + (h00 * h11 - h01 * h10)
-    det = (h00 * (h11 * h22 - h12 * h21) - h01 * (h10 * h22 - h12 * h20)
-           + h02 * (h10 * h21 - h11 * h20))
+    det = (
+        h00 * (h11 * h22 - h12 * h21)
+        - h01 * (h10 * h22 - h12 * h20)
+        + h02 * (h10 * h21 - h11 * h20)
+    )
     return trace, trace + minors + det
 
 
@@ -140,12 +152,12 @@ def tet_shape_gradients(coords: np.ndarray, tet_nodes: np.ndarray) -> np.ndarray
     -------
     (n_tets, 12) float64: ``grad N_a`` [1/m] of node ``a`` in columns ``3a:3a+3``.
     """
-    x = coords[tet_nodes]                         # (n_tets, 4, 3)
-    edges = x[:, 1:, :] - x[:, :1, :]             # rows x_a - x_0, a = 1..3
+    x = coords[tet_nodes]  # (n_tets, 4, 3)
+    edges = x[:, 1:, :] - x[:, :1, :]  # rows x_a - x_0, a = 1..3
     det = np.linalg.det(edges)
     if np.any(np.abs(det) <= 1e-300):
         raise ValueError("degenerate tet (zero volume) in the mesh")
-    inv = np.linalg.inv(edges)                    # columns are grad N_1..3
+    inv = np.linalg.inv(edges)  # columns are grad N_1..3
     g = np.empty((tet_nodes.shape[0], 4, 3))
     g[:, 1:, :] = np.transpose(inv, (0, 2, 1))
     g[:, 0, :] = -g[:, 1:, :].sum(axis=1)
@@ -178,8 +190,9 @@ def facet_strains(mesh, dof: np.ndarray) -> np.ndarray:
     return out
 
 
-def tet_volumetric_strain(mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
-                          ) -> np.ndarray:
+def tet_volumetric_strain(
+    mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
+) -> np.ndarray:
     """Linearised volumetric strain e_V = tr H [-] of every tet (linear tet through its four
     nodes; the flow coupling's measure, :func:`tet_volume_change` is the compaction law's).
 
@@ -206,8 +219,9 @@ def _per_tet(kernel, mesh, dof, shape_gradients) -> np.ndarray:
     return out
 
 
-def tet_volume_change(mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
-                      ) -> np.ndarray:
+def tet_volume_change(
+    mesh, dof: np.ndarray, shape_gradients: np.ndarray | None = None
+) -> np.ndarray:
     """Relative change of the current volume ``(V - V0) / V0`` [-] of every tet.
 
     The exact volume of the tet through the four displaced nodes (rotations

@@ -65,7 +65,8 @@ def lumped_mass(particles, rho_s: float, mass_scale: float = 1.0) -> np.ndarray:
     if bad.size:
         raise ValueError(
             f"{bad.size} particle(s) have zero or negative mass/inertia (e.g. particle {bad[0]}: "
-            f"cell_volume={vol[bad[0]]:g} m^3); the mesh has empty cells")
+            f"cell_volume={vol[bad[0]]:g} m^3); the mesh has empty cells"
+        )
     return m
 
 
@@ -89,8 +90,16 @@ def omega_max_squared(apply_K, mass: np.ndarray, rng_seed: int = 0, tol: float =
         A = LinearOperator((n, n), matvec=op, dtype=np.float64)
         v0 = np.random.default_rng(rng_seed).standard_normal(n)
         try:
-            lam = eigsh(A, k=1, which="LA", tol=tol, v0=v0, ncv=min(n, 24),
-                        maxiter=max(300, n), return_eigenvectors=False)
+            lam = eigsh(
+                A,
+                k=1,
+                which="LA",
+                tol=tol,
+                v0=v0,
+                ncv=min(n, 24),
+                maxiter=max(300, n),
+                return_eigenvectors=False,
+            )
             return float(lam[0])
         except ArpackNoConvergence as exc:
             if len(exc.eigenvalues):

@@ -50,8 +50,9 @@ FACET_VECTORS = ("strain", "traction", "crack_opening")
 ENERGY_NAMES = ("external", "internal", "elastic", "dissipated", "kinetic", "damping")
 
 
-def damage_indicator(strain: np.ndarray, traction: np.ndarray, E0: float, alpha: float
-                     ) -> np.ndarray:
+def damage_indicator(
+    strain: np.ndarray, traction: np.ndarray, E0: float, alpha: float
+) -> np.ndarray:
     """1 - t_eff / (E0 e_eff) per facet, in [0, 1]; 0 where e_eff is zero [-]."""
     e = np.sqrt(strain[:, 0] ** 2 + alpha * (strain[:, 1] ** 2 + strain[:, 2] ** 2))
     t = np.sqrt(traction[:, 0] ** 2 + (traction[:, 1] ** 2 + traction[:, 2] ** 2) / alpha)
@@ -64,8 +65,15 @@ def damage_indicator(strain: np.ndarray, traction: np.ndarray, E0: float, alpha:
 class MechWriter:
     """Incremental writer of ``mech.h5`` (one frame per output time)."""
 
-    def __init__(self, out_dir: str | Path, mesh, attrs: dict, bc_names: list[str],
-                 facets: bool = True, xdmf: bool = True):
+    def __init__(
+        self,
+        out_dir: str | Path,
+        mesh,
+        attrs: dict,
+        bc_names: list[str],
+        facets: bool = True,
+        xdmf: bool = True,
+    ):
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.path = self.dir / "mech.h5"
@@ -106,8 +114,9 @@ class MechWriter:
 
     def _make(self, name, shape, dtype=np.float64):
         chunks = (1, *shape) if shape else (256,)
-        self._ds[name] = self.h5.create_dataset(name, shape=(0, *shape), maxshape=(None, *shape),
-                                                dtype=dtype, chunks=chunks)
+        self._ds[name] = self.h5.create_dataset(
+            name, shape=(0, *shape), maxshape=(None, *shape), dtype=dtype, chunks=chunks
+        )
 
     def _append(self, name, value):
         ds = self._ds[name]
@@ -115,8 +124,20 @@ class MechWriter:
         ds.resize(n + 1, axis=0)
         ds[n] = value
 
-    def write_frame(self, t: float, step: int, u: np.ndarray, strain, traction, opening, damage,
-                    volumetric_strain, pressure, reactions: dict, energies: dict) -> None:
+    def write_frame(
+        self,
+        t: float,
+        step: int,
+        u: np.ndarray,
+        strain,
+        traction,
+        opening,
+        damage,
+        volumetric_strain,
+        pressure,
+        reactions: dict,
+        energies: dict,
+    ) -> None:
         """Append one frame and flush (and rewrite the XDMF)."""
         self._append("time", t)
         self._append("step", step)
@@ -151,16 +172,35 @@ class MechWriter:
 
     def _series(self) -> TimeSeries:
         n, nf = self.n_p, self.n_f
-        series = [Series("mech", "frame", "Polyvertex", n, "/mesh/coords", n,
-                         nodes_per_element=1,
-                         fields=(("displacement", "/particles/displacement", (n, 3), "Node"),
-                                 ("rotation", "/particles/rotation", (n, 3), "Node")))]
+        series = [
+            Series(
+                "mech",
+                "frame",
+                "Polyvertex",
+                n,
+                "/mesh/coords",
+                n,
+                nodes_per_element=1,
+                fields=(
+                    ("displacement", "/particles/displacement", (n, 3), "Node"),
+                    ("rotation", "/particles/rotation", (n, 3), "Node"),
+                ),
+            )
+        ]
         if self.facets:
-            series.append(Series(
-                "facets", "facets", "Triangle", nf, "/mesh/facet_points", 3 * nf,
-                connectivity=("/mesh/facet_triangles", (nf, 3), np.dtype(np.int64)),
-                fields=tuple((f, f"/facets/{f}", (nf, 3), "Cell") for f in FACET_VECTORS)
-                + (("damage", "/facets/damage", (nf,), "Cell"),)))
+            series.append(
+                Series(
+                    "facets",
+                    "facets",
+                    "Triangle",
+                    nf,
+                    "/mesh/facet_points",
+                    3 * nf,
+                    connectivity=("/mesh/facet_triangles", (nf, 3), np.dtype(np.int64)),
+                    fields=tuple((f, f"/facets/{f}", (nf, 3), "Cell") for f in FACET_VECTORS)
+                    + (("damage", "/facets/damage", (nf,), "Cell"),),
+                )
+            )
         return TimeSeries(self.dir / "mech.xdmf", self.path, series)
 
     def write_xdmf(self) -> None:

@@ -29,8 +29,11 @@ from .law import MaterialParams
 #: dof components by name: translations u*, rotations r*
 COMPONENTS = {"ux": 0, "uy": 1, "uz": 2, "rx": 3, "ry": 4, "rz": 5}
 #: shorthands in ``components``
-COMPONENT_GROUPS = {"u": ("ux", "uy", "uz"), "r": ("rx", "ry", "rz"),
-                    "all": ("ux", "uy", "uz", "rx", "ry", "rz")}
+COMPONENT_GROUPS = {
+    "u": ("ux", "uy", "uz"),
+    "r": ("rx", "ry", "rz"),
+    "all": ("ux", "uy", "uz", "rx", "ry", "rz"),
+}
 BC_KINDS = ("fixed", "displacement", "velocity")
 LOAD_KINDS = ("pressure", "traction", "body")
 SCATTERS = ("chunks", "csr")
@@ -143,15 +146,16 @@ def _components(sec: Section) -> tuple[int, ...]:
     if isinstance(raw, str):
         raw = [raw]
     if not isinstance(raw, list) or not raw:
-        raise sec.error("components", "must be a non-empty list such as [\"ux\", \"uz\"]")
+        raise sec.error("components", 'must be a non-empty list such as ["ux", "uz"]')
     comps: list[int] = []
     for c in raw:
         if not isinstance(c, str):  # a list or table is unhashable: name it, do not crash
-            raise sec.error("components", f"entries must be names such as \"ux\", got {c!r}")
+            raise sec.error("components", f'entries must be names such as "ux", got {c!r}')
         for n in COMPONENT_GROUPS.get(c, (c,)):
             if n not in COMPONENTS:
-                raise sec.error("components", f"unknown component {n!r}; use ux uy uz rx ry rz "
-                                              f"(or u, r, all)")
+                raise sec.error(
+                    "components", f"unknown component {n!r}; use ux uy uz rx ry rz (or u, r, all)"
+                )
             if COMPONENTS[n] not in comps:
                 comps.append(COMPONENTS[n])
     return tuple(sorted(comps))
@@ -165,12 +169,15 @@ def _read_bc(sec: Section, i: int) -> BCSpec:
         value, hist = 0.0, History.constant()
         for k in ("value", "history", "rise_time", "start", "times", "values"):
             if sec.has(k):
-                raise sec.error(k, "a fixed bc takes no value or history; use kind = "
-                                   "\"displacement\" or \"velocity\"")
+                raise sec.error(
+                    k,
+                    'a fixed bc takes no value or history; use kind = "displacement" or "velocity"',
+                )
     else:
         unit = "m or rad" if kind == "displacement" else "m/s or rad/s"
-        value = sec.get_float("value", unit=unit,
-                              typical=(1e-12, 10.0) if kind == "displacement" else (1e-12, 1e3))
+        value = sec.get_float(
+            "value", unit=unit, typical=(1e-12, 10.0) if kind == "displacement" else (1e-12, 1e3)
+        )
         hist = read_multiplier(sec)
     name = sec.get_str("name", f"bc{i}_{set_name}")
     sec.reject_unknown()
@@ -226,8 +233,7 @@ def read_settings(case: Case) -> MechSettings:
         dt=dt,
         safety_factor=ts.get_float("safety_factor", 0.8, min_exclusive=0.0, max=1.0),
         force_dt=ts.get_bool("force_dt", False),
-        mass_damping=ts.get_float("mass_damping", 0.0, min=0.0, typical=(1e-3, 1e9),
-                                  unit="1/s"),
+        mass_damping=ts.get_float("mass_damping", 0.0, min=0.0, typical=(1e-3, 1e9), unit="1/s"),
         mass_scale=ts.get_float("mass_scale", 1.0, min=1.0, max=1e12),
         check_every=ts.get_int("check_every", 100, min=1),
     )
@@ -248,8 +254,15 @@ def read_settings(case: Case) -> MechSettings:
     os_.reject_unknown()
     scatter = top.get_str("scatter", "chunks", choices=SCATTERS)
     top.reject_unknown()
-    return MechSettings(material=material, time=time, bcs=bcs, loads=loads, pressure=pressure,
-                        output=output, scatter=scatter)
+    return MechSettings(
+        material=material,
+        time=time,
+        bcs=bcs,
+        loads=loads,
+        pressure=pressure,
+        output=output,
+        scatter=scatter,
+    )
 
 
 def _read_section(case: Case, sections) -> MechSettings:
@@ -265,21 +278,29 @@ def check_against_mesh(case: CaseConfig, settings: MechSettings, mesh) -> None:
     face_sets = sorted(mesh.face_sets)
     for i, b in enumerate(settings.bcs):
         if b.set not in mesh.node_sets:
-            raise CaseError(f"{case.path}: [mech.bc[{i}]] set: unknown node set {b.set!r}; "
-                            f"the mesh has {node_sets}")
+            raise CaseError(
+                f"{case.path}: [mech.bc[{i}]] set: unknown node set {b.set!r}; "
+                f"the mesh has {node_sets}"
+            )
     for i, ld in enumerate(settings.loads):
         if ld.kind == "body":
             if ld.set and ld.set not in mesh.node_sets:
-                raise CaseError(f"{case.path}: [mech.load[{i}]] set: unknown node set "
-                                f"{ld.set!r}; the mesh has {node_sets}")
+                raise CaseError(
+                    f"{case.path}: [mech.load[{i}]] set: unknown node set "
+                    f"{ld.set!r}; the mesh has {node_sets}"
+                )
         elif ld.set not in mesh.face_sets:
-            raise CaseError(f"{case.path}: [mech.load[{i}]] set: unknown face set {ld.set!r}; "
-                            f"the mesh has {face_sets}")
+            raise CaseError(
+                f"{case.path}: [mech.load[{i}]] set: unknown face set {ld.set!r}; "
+                f"the mesh has {face_sets}"
+            )
     if settings.pressure is not None and settings.pressure.file is not None:
         p = load_pressure_file(settings.pressure.file)
         if p.shape != (mesh.tets.n,):
-            raise CaseError(f"{case.path}: [mech.pressure] file: {settings.pressure.file} has "
-                            f"{p.size} values, the mesh has {mesh.tets.n} tets")
+            raise CaseError(
+                f"{case.path}: [mech.pressure] file: {settings.pressure.file} has "
+                f"{p.size} values, the mesh has {mesh.tets.n} tets"
+            )
 
 
 def load_pressure_file(path: Path) -> np.ndarray:
@@ -299,8 +320,10 @@ def check_time_step(case: CaseConfig, settings: MechSettings, dt_stable: float) 
             f"{case.path}: [mech.time] dt: {ts.dt:g} s is above the estimated stable limit "
             f"{dt_stable:g} s of this mesh; use dt <= {ts.safety_factor * dt_stable:.3g} s, "
             f"remove dt to use {ts.safety_factor:g} x the limit, raise mass_scale, or set "
-            f"force_dt = true")
+            f"force_dt = true"
+        )
     return ts.dt
+
 
 # [parallel] (the MPI ranks of the mechanics) is readable wherever [mech] is
 from .parallel import settings as _parallel_settings  # noqa: E402,F401

@@ -79,8 +79,7 @@ class StableStep:
         # unloading modulus k_d E0 / hardening moduli H_c E0 if a case sets them above E0
         E_N = mat.E0 * max(1.0, mat.k_d, mat.H_c0, mat.H_c1)
         E_T = mat.alpha * mat.E0
-        self.omega2 = omega_max_squared(lambda x: -facets.elastic_forces(x, E_N, E_T),
-                                        self.mass)
+        self.omega2 = omega_max_squared(lambda x: -facets.elastic_forces(x, E_N, E_T), self.mass)
         self.dt_stable = critical_time_step(self.omega2, settings.time.mass_damping)
         self.settings = settings
 
@@ -135,8 +134,14 @@ class MechSolver:
 
     role = "mech"
 
-    def __init__(self, case: CaseConfig | Case, mesh, out_dir: str | Path | None = None,
-                 schedule=None, progress=None):
+    def __init__(
+        self,
+        case: CaseConfig | Case,
+        mesh,
+        out_dir: str | Path | None = None,
+        schedule=None,
+        progress=None,
+    ):
         import ipc.schedule  # noqa: F401  (registers the [coupling] reader)
 
         self.case = case = as_config(case, ("mech", "coupling"))
@@ -202,22 +207,37 @@ class MechSolver:
         it._sum_forces(st.f_int, st.f_ext, np.zeros_like(st.f), st.f)
         if self.out_dir is not None:
             attrs = {
-                "case_text": self.case.text, "case_path": self.case.path,
-                "mesh_fingerprint": self.mesh.fingerprint, "version": package_version(),
-                "git_commit": git_commit(), "dt": self.dt, "dt_stable": self.dt_stable,
-                "mass_scale": self.settings.time.mass_scale, "added_mass": self.added_mass,
-                "mass_damping": self.c, "material": repr(self.material.as_dict()),
+                "case_text": self.case.text,
+                "case_path": self.case.path,
+                "mesh_fingerprint": self.mesh.fingerprint,
+                "version": package_version(),
+                "git_commit": git_commit(),
+                "dt": self.dt,
+                "dt_stable": self.dt_stable,
+                "mass_scale": self.settings.time.mass_scale,
+                "added_mass": self.added_mass,
+                "mass_damping": self.c,
+                "material": repr(self.material.as_dict()),
             }
-            self.writer = MechWriter(self.out_dir, self.mesh, attrs, [b.name for b in
-                                     self.settings.bcs], facets=self.settings.output.facets,
-                                     xdmf=self.settings.output.xdmf)
+            self.writer = MechWriter(
+                self.out_dir,
+                self.mesh,
+                attrs,
+                [b.name for b in self.settings.bcs],
+                facets=self.settings.output.facets,
+                xdmf=self.settings.output.xdmf,
+            )
         sch = self.schedule
         self.mesh = StepMesh.of(self.mesh)  # the writer has the geometry: keep what a step needs
         return {
             "role": self.role,
             "mesh_fingerprint": self.mesh.fingerprint,
-            "counts": {"particles": self.mesh.particles.n, "tets": self.mesh.tets.n,
-                       "facets": self.mesh.facets.n, "flow_elements": self.mesh.flow.n_elements},
+            "counts": {
+                "particles": self.mesh.particles.n,
+                "tets": self.mesh.tets.n,
+                "facets": self.mesh.facets.n,
+                "flow_elements": self.mesh.flow.n_elements,
+            },
             "k_time": sch.k_time if sch is not None else 1.0,
             "sync_times": sch.sync_times.tolist() if sch is not None else [],
             "scheme": sch.scheme if sch is not None else "jacobi",
@@ -237,7 +257,8 @@ class MechSolver:
         """
         return {
             "crack_opening_normal": np.ascontiguousarray(
-                np.maximum(self.facets.opening[:, 0], 0.0)),
+                np.maximum(self.facets.opening[:, 0], 0.0)
+            ),
             "volumetric_strain": self.facets.volumetric_strain.copy(),
             "pressure_applied": np.ascontiguousarray(self.current_pressure()),
         }
@@ -291,9 +312,12 @@ class MechSolver:
             if self.progress is not None:
                 e = st.energies
                 wall = time.monotonic() - w0
-                self.progress.update(step=st.step, t=st.t,
-                                     ke_over_external=e.kinetic / max(abs(e.external), 1e-300),
-                                     steps_per_s=done / max(wall, 1e-9))
+                self.progress.update(
+                    step=st.step,
+                    t=st.t,
+                    ke_over_external=e.kinetic / max(abs(e.external), 1e-300),
+                    steps_per_s=done / max(wall, 1e-9),
+                )
         st.t = t_mech  # exact sync time (no round-off drift)
 
     def write_output(self) -> None:
@@ -304,10 +328,19 @@ class MechSolver:
         self.update_elastic_energy()
         fs = self.facets
         dmg = damage_indicator(fs.strain, fs.traction, self.material.E0, self.material.alpha)
-        self.writer.write_frame(self.state.t, self.state.step, self.state.u, fs.strain,
-                                fs.traction, fs.opening, dmg, fs.volumetric_strain,
-                                self.current_pressure(), self.reactions(),
-                                self.state.energies.as_dict())
+        self.writer.write_frame(
+            self.state.t,
+            self.state.step,
+            self.state.u,
+            fs.strain,
+            fs.traction,
+            fs.opening,
+            dmg,
+            fs.volumetric_strain,
+            self.current_pressure(),
+            self.reactions(),
+            self.state.energies.as_dict(),
+        )
         self._n_frames += 1
 
     def finalize(self) -> dict:
@@ -315,11 +348,18 @@ class MechSolver:
         wall = time.monotonic() - self._wall0 if self._wall0 is not None else 0.0
         self.update_elastic_energy()
         st = self.state
-        summary = {"role": self.role, "steps": st.step, "t": st.t, "dt": self.dt,
-                   "dt_stable": self.dt_stable, "wall": wall, "frames": self._n_frames,
-                   "facet_updates_per_s": st.step * self.mesh.facets.n / max(wall, 1e-9),
-                   "added_mass": self.added_mass, **{f"energy_{k}": v for k, v in
-                                                     st.energies.as_dict().items()}}
+        summary = {
+            "role": self.role,
+            "steps": st.step,
+            "t": st.t,
+            "dt": self.dt,
+            "dt_stable": self.dt_stable,
+            "wall": wall,
+            "frames": self._n_frames,
+            "facet_updates_per_s": st.step * self.mesh.facets.n / max(wall, 1e-9),
+            "added_mass": self.added_mass,
+            **{f"energy_{k}": v for k, v in st.energies.as_dict().items()},
+        }
         if self.writer is not None:
             self.writer.close(summary)
             self.writer = None
@@ -341,11 +381,15 @@ class MechSolver:
         """Time, step, energies and the held pressures (the same on every MPI rank)."""
         st = self.state
         e = st.energies
-        out = {"scalars": np.array([st.t, st.step, e.external, e.internal, e.damping, e.kinetic,
-                                    e.elastic]),
-               "pressure_unit": self._pressure_unit.copy(),
-               "pressure_history": np.stack([self._pressure_history.times,
-                                             self._pressure_history.values])}
+        out = {
+            "scalars": np.array(
+                [st.t, st.step, e.external, e.internal, e.damping, e.kinetic, e.elastic]
+            ),
+            "pressure_unit": self._pressure_unit.copy(),
+            "pressure_history": np.stack(
+                [self._pressure_history.times, self._pressure_history.values]
+            ),
+        }
         if self._pressure_target is not None:
             out["pressure_target"] = self._pressure_target.copy()
         return out
@@ -369,8 +413,9 @@ class MechSolver:
         ph = np.asarray(saved["pressure_history"])
         self._set_pressure(np.array(saved["pressure_unit"]))
         self._pressure_history = History(ph[0].copy(), ph[1].copy())
-        self._pressure_target = (np.array(saved["pressure_target"])
-                                 if "pressure_target" in saved else None)
+        self._pressure_target = (
+            np.array(saved["pressure_target"]) if "pressure_target" in saved else None
+        )
 
     # ================================================================ the step
     def step(self, dt: float, record: bool = False) -> None:
@@ -393,8 +438,9 @@ class MechSolver:
         w[:, -1] = self._pressure_history.value_at(times)
         return times, g_u, g_v, w
 
-    def run_steps(self, n: int, dt: float, record: bool = False,
-                  t_start: float | None = None) -> None:
+    def run_steps(
+        self, n: int, dt: float, record: bool = False, t_start: float | None = None
+    ) -> None:
         """``n`` steps of length ``dt`` in one compiled call (:func:`integrator._run_block`).
 
         Each step: half kick + drift (particles), prescribed displacements,
@@ -411,11 +457,22 @@ class MechSolver:
         e = st.energies
         en[:] = (0.0, 0.0, 0.0, e.kinetic)
         facets, scratch, rec = fs.kernel_arrays()
-        it.run_block(n, dt, self.c,
-                     it.Dynamics(st.u, st.v, st.du, st.f, st.f_int, st.f_ext, st.reaction,
-                                 self.mass, self.inv_mass),
-                     it.Supports(self.bc_dof, self.bc_of, g_u, g_v), it.Loads(w, self._basis),
-                     facets, scratch, fs.scatter == "csr", record, rec, en)
+        it.run_block(
+            n,
+            dt,
+            self.c,
+            it.Dynamics(
+                st.u, st.v, st.du, st.f, st.f_int, st.f_ext, st.reaction, self.mass, self.inv_mass
+            ),
+            it.Supports(self.bc_dof, self.bc_of, g_u, g_v),
+            it.Loads(w, self._basis),
+            facets,
+            scratch,
+            fs.scatter == "csr",
+            record,
+            rec,
+            en,
+        )
         e.internal += en[0]
         e.external += en[1]
         e.damping += en[2]
@@ -439,13 +496,13 @@ class MechSolver:
         """Stop with a clear message if the integration diverges."""
         e = self.state.energies
         bound = 2.0 * (abs(e.external) + abs(e.internal)) + 1e-12
-        if not math.isfinite(e.kinetic) or not np.isfinite(self.state.u).all() \
-                or e.kinetic > bound:
+        if not math.isfinite(e.kinetic) or not np.isfinite(self.state.u).all() or e.kinetic > bound:
             raise InstabilityError(
                 f"explicit integration unstable at t={self.state.t:g} s, step {self.state.step}: "
                 f"kinetic energy {e.kinetic:g} J vs work {e.external:g} J; dt={self.dt:g} s, "
                 f"estimated stable limit {self.dt_stable:g} s; lower [mech.time] dt or "
-                f"safety_factor")
+                f"safety_factor"
+            )
 
     # ================================================================ queries
     def current_pressure(self) -> np.ndarray:
@@ -455,8 +512,10 @@ class MechSolver:
     def reactions(self) -> dict[str, np.ndarray]:
         """Support force and moment (6,) on each bc's node set [N, N m]."""
         R = self.state.reaction
-        return {b.name: R[ids].sum(axis=0) for b, ids in zip(self.settings.bcs, self._bc_sets,
-                                                              strict=True)}
+        return {
+            b.name: R[ids].sum(axis=0)
+            for b, ids in zip(self.settings.bcs, self._bc_sets, strict=True)
+        }
 
     def update_elastic_energy(self) -> None:
         """Recoverable facet energy sum A ell (t_N^2/E0 + t_T^2/E_T)/2 from the history."""

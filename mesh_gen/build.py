@@ -62,8 +62,9 @@ def build_mesh(case: CaseConfig | Case, progress: Progress | None = None) -> Mes
     return build_mesh_from_params(params, progress=progress, case_path=case.path)
 
 
-def build_mesh_from_params(params: MeshParams, progress: Progress | None = None,
-                           case_path: str = "<string>") -> Mesh:
+def build_mesh_from_params(
+    params: MeshParams, progress: Progress | None = None, case_path: str = "<string>"
+) -> Mesh:
     say = progress or _quiet
     t0 = time.perf_counter()
     domain = params.domain
@@ -74,8 +75,9 @@ def build_mesh_from_params(params: MeshParams, progress: Progress | None = None,
     diameters = sieve.sample_diameters(rng, target, params.d_min, params.d_max, params.n_F)
 
     say(f"placing {diameters.size} aggregates")
-    coords, n_placed = place_particles(diameters, domain, params.surface_offset,
-                                       params.min_distance_factor, params.seed)
+    coords, n_placed = place_particles(
+        diameters, domain, params.surface_offset, params.min_distance_factor, params.seed
+    )
     if n_placed < diameters.size:
         key = "[mesh.aggregates.mix] c" if params.mix else "[mesh.aggregates] volume_fraction"
         placed = float(np.sum(np.pi / 6.0 * diameters[:n_placed] ** 3)) / domain.volume
@@ -83,7 +85,8 @@ def build_mesh_from_params(params: MeshParams, progress: Progress | None = None,
             f"{case_path}: {key}: only {n_placed} of {diameters.size} aggregates could be placed "
             f"(simulated fraction reached {placed:.3f} of the requested "
             f"{params.simulated_fraction:.3f}); the volume fraction is beyond what can be packed "
-            "with this min_distance_factor and surface_offset: lower it")
+            "with this min_distance_factor and surface_offset: lower it"
+        )
 
     say("boundary nodes")
     bnodes = domain.boundary_nodes(params.boundary_spacing, rng)
@@ -112,7 +115,6 @@ def build_mesh_from_params(params: MeshParams, progress: Progress | None = None,
         "peeled_surface_slivers": int(n_peeled),
         "set_names": list(domain.set_names),
     }
-    mesh = mesh_from_nodes(all_coords, all_diam, tets=simplices, node_sets=node_sets,
-                           metadata=meta)
+    mesh = mesh_from_nodes(all_coords, all_diam, tets=simplices, node_sets=node_sets, metadata=meta)
     mesh.metadata["seconds"] = time.perf_counter() - t0
     return mesh

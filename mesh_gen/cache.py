@@ -36,8 +36,9 @@ def _same_params(a: dict, b: dict) -> bool:
     return json.dumps(a, sort_keys=True) == json.dumps(json.loads(json.dumps(b)), sort_keys=True)
 
 
-def mesh_for_case(case: CaseConfig | Case, cache_dir: str | Path | None = None,
-                  progress: Progress | None = None) -> tuple[Mesh, Path]:
+def mesh_for_case(
+    case: CaseConfig | Case, cache_dir: str | Path | None = None, progress: Progress | None = None
+) -> tuple[Mesh, Path]:
     """The mesh of ``case``'s ``[mesh]`` section, from the cache or freshly built.
 
     Returns

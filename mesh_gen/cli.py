@@ -54,19 +54,24 @@ def summary(mesh: Mesh, seconds: float) -> str:
     flow = float(mesh.flow.volume.sum())
     if exact:
         bound = mesh.metadata.get("volume_error_bound", 0.0)
-        lines.append(f"volume          {vol:.6e} m^3 (domain {exact:.6e}, rel. diff "
-                     f"{(vol - exact) / exact:+.2e}, chordal bound {bound / exact:.1e})")
+        lines.append(
+            f"volume          {vol:.6e} m^3 (domain {exact:.6e}, rel. diff "
+            f"{(vol - exact) / exact:+.2e}, chordal bound {bound / exact:.1e})"
+        )
     else:
         lines.append(f"volume          {vol:.6e} m^3")
-    lines.append(f"cells / flow    rel. diff {(cells - vol) / vol:+.1e} / {(flow - vol) / vol:+.1e}"
-                 " from the tet volume")
+    lines.append(
+        f"cells / flow    rel. diff {(cells - vol) / vol:+.1e} / {(flow - vol) / vol:+.1e}"
+        " from the tet volume"
+    )
     sets = ", ".join(f"{k} {len(v)}" for k, v in mesh.face_sets.items())
     lines.append(f"face sets       {sets}")
     deck_names = mesh.metadata.get("deck_set_names")
     if deck_names:
         loaded = mesh.metadata.get("loaded_set")
-        names = ", ".join(f"{k} <- {v}" + (" (loaded)" if k == loaded else "")
-                          for k, v in deck_names.items())
+        names = ", ".join(
+            f"{k} <- {v}" + (" (loaded)" if k == loaded else "") for k, v in deck_names.items()
+        )
         lines.append(f"deck sets       {names}")
     un = mesh.metadata.get("unassigned_boundary_faces", 0)
     if un:
@@ -78,21 +83,48 @@ def summary(mesh: Mesh, seconds: float) -> str:
 
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("case", required=False, type=click.Path(dir_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
-              default=Path("mesh.h5"), show_default=True, help="mesh file to write")
-@click.option("--from-deck", "deck", type=click.Path(dir_okay=False, path_type=Path),
-              default=None, help="build the mesh from an M-LDPM Abaqus deck (.inp) instead")
-@click.option("--case-out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="with --from-deck: also write the deck's case file here")
-@click.option("--deck-tets", type=click.Choice(["deck", "delaunay"]), default="deck",
-              show_default=True,
-              help="with --from-deck: the deck's VU4 tets, or our Delaunay of its particles "
-                   "(for a fragment without tets)")
-@click.option("--xdmf/--no-xdmf", default=False,
-              help="also write <output>.xdmf (+ .vis.h5) for ParaView")
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=Path("mesh.h5"),
+    show_default=True,
+    help="mesh file to write",
+)
+@click.option(
+    "--from-deck",
+    "deck",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="build the mesh from an M-LDPM Abaqus deck (.inp) instead",
+)
+@click.option(
+    "--case-out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="with --from-deck: also write the deck's case file here",
+)
+@click.option(
+    "--deck-tets",
+    type=click.Choice(["deck", "delaunay"]),
+    default="deck",
+    show_default=True,
+    help="with --from-deck: the deck's VU4 tets, or our Delaunay of its particles "
+    "(for a fragment without tets)",
+)
+@click.option(
+    "--xdmf/--no-xdmf", default=False, help="also write <output>.xdmf (+ .vis.h5) for ParaView"
+)
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | None,
-         deck_tets: str, xdmf: bool, quiet: bool) -> None:
+def main(
+    case: Path | None,
+    output: Path,
+    deck: Path | None,
+    case_out: Path | None,
+    deck_tets: str,
+    xdmf: bool,
+    quiet: bool,
+) -> None:
     """Generate the LDPM mesh (particles, tets, facets, flow lattice) of CASE into OUTPUT."""
     log.setup(logging.WARNING if quiet else logging.INFO)
     progress = _Progress()
@@ -110,8 +142,9 @@ def main(case: Path | None, output: Path, deck: Path | None, case_out: Path | No
                 from mesh_gen.params import decks_dir
                 from mldpm_case.deck import case_toml
 
-                case_out.write_text(case_toml(deck_data, mesh_path=str(deck),
-                                              decks_folder=decks_dir()))
+                case_out.write_text(
+                    case_toml(deck_data, mesh_path=str(deck), decks_folder=decks_dir())
+                )
                 progress(f"wrote {case_out}")
         else:
             if case is None:

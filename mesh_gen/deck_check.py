@@ -31,8 +31,9 @@ def cross_check(deck: Deck, mesh) -> dict:
         out["facets"] = {
             "ours": int(mesh.facets.n),
             "deck": int(fm.size),
-            "facet_mp_one_node_per_tet": bool((fm == fm[:, :1]).all()
-                                              and len(np.unique(tet_flow)) == len(tet_flow)),
+            "facet_mp_one_node_per_tet": bool(
+                (fm == fm[:, :1]).all() and len(np.unique(tet_flow)) == len(tet_flow)
+            ),
         }
     if deck.flow is not None and tet_flow is not None:
         fl = deck.flow
@@ -49,7 +50,7 @@ def cross_check(deck: Deck, mesh) -> dict:
         # deck face nodes vs our boundary flow nodes of the same tet and face
         face_node = np.where(a >= 0, fl.elements[:, 1], fl.elements[:, 0])[tf]
         tet_of = np.where(a >= 0, a, b)[tf]
-        ours_b = fw.node_coords[mesh.tets.n:]
+        ours_b = fw.node_coords[mesh.tets.n :]
         from scipy.spatial import cKDTree
 
         dist, idx = cKDTree(ours_b).query(fl.node_coords[face_node])
@@ -75,14 +76,17 @@ def cross_check(deck: Deck, mesh) -> dict:
         tri = tri[:, :, list(deck.axes)] * MM - deck.shift
         n_faces = len(ids) // 6
         groups = ids.reshape(n_faces, 6) - 1
-        node_ok = np.linalg.norm(tri[:, 0] - deck.coords[np.clip(ids - 1, 0, len(deck.coords) - 1)],
-                                 axis=1) <= 1e-9 * float(np.ptp(deck.coords))
+        node_ok = np.linalg.norm(
+            tri[:, 0] - deck.coords[np.clip(ids - 1, 0, len(deck.coords) - 1)], axis=1
+        ) <= 1e-9 * float(np.ptp(deck.coords))
         node_ok &= (ids >= 1) & (ids <= len(deck.coords))
-        face_keys = {tuple(sorted(set(g))) for g, ok in
-                     zip(groups.tolist(), node_ok.reshape(n_faces, 6).all(axis=1), strict=True) if ok}
+        face_keys = {
+            tuple(sorted(set(g)))
+            for g, ok in zip(groups.tolist(), node_ok.reshape(n_faces, 6).all(axis=1), strict=True)
+            if ok
+        }
         ours = {tuple(sorted(f)) for f in mesh.boundary_faces.nodes.tolist()}
-        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
-                                    axis=1)
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
         from scipy.spatial import cKDTree
 
         vdist, _ = cKDTree(deck.coords).query(tri[:, 0])
@@ -99,4 +103,3 @@ def cross_check(deck: Deck, mesh) -> dict:
             "deck_area": float(area.sum()),
         }
     return out
-

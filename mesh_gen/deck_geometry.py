@@ -141,8 +141,11 @@ def infer_sets(coords: np.ndarray, diameter: np.ndarray, rel_tol: float = 1e-7) 
         sets["end_min"] = b[np.abs(coords[b, a] - lo[a]) <= tol]
         sets["end_max"] = b[np.abs(coords[b, a] - hi[a]) <= tol]
         return sets
-    sets = {f"{'xyz'[a]}_{m}": b[np.abs(coords[b, a] - v[a]) <= tol]
-            for a in range(3) for m, v in (("min", lo), ("max", hi))}
+    sets = {
+        f"{'xyz'[a]}_{m}": b[np.abs(coords[b, a] - v[a]) <= tol]
+        for a in range(3)
+        for m, v in (("min", lo), ("max", hi))
+    }
     return {k: v for k, v in sets.items() if v.size >= 3}
 
 
@@ -194,8 +197,10 @@ def surface_of(coords: np.ndarray, ids: np.ndarray, rel_tol: float = 1e-7):
         r_all = np.hypot(coords[:, b] - c[b], coords[:, e] - c[e])
         on = np.flatnonzero(np.abs(r_all - R) <= tol)
         cb, ce = (0.0 if abs(v) <= tol else float(v) for v in (c[b], c[e]))
-        return (f"cylinder r = {R:.9g} m about the {'xyz'[a]} axis through "
-                f"({'xyz'[b]}, {'xyz'[e]}) = ({cb:.6g}, {ce:.6g}) m"), on
+        return (
+            f"cylinder r = {R:.9g} m about the {'xyz'[a]} axis through "
+            f"({'xyz'[b]}, {'xyz'[e]}) = ({cb:.6g}, {ce:.6g}) m"
+        ), on
     return None
 
 

@@ -35,8 +35,7 @@ def import_deck(path, params=None, tets: str | None = None, deck: Deck | None = 
     if params is None:
         if not p.is_file():
             raise DeckError(f"{p}: deck not found")
-        params = DeckMeshParams(deck=str(p), content=deck_content_digest(p),
-                                tets=tets or "deck")
+        params = DeckMeshParams(deck=str(p), content=deck_content_digest(p), tets=tets or "deck")
     elif tets is not None and tets != params.tets:
         raise ValueError(f"tets={tets!r} contradicts params.tets={params.tets!r}")
     if deck is None:
@@ -47,16 +46,18 @@ def import_deck(path, params=None, tets: str | None = None, deck: Deck | None = 
         "deck": str(Path(path).resolve()),
         "deck_units": "mm, MPa, s, tonne/mm^3 (converted to SI)",
         "deck_set_names": dict(deck.set_names),
-        "deck_frame": {"axes": list(deck.axes), "shift_m": deck.shift.tolist(),
-                       "rule": "ours[:, i] = deck_mm[:, axes[i]] * 1e-3 - shift_m[i]"},
+        "deck_frame": {
+            "axes": list(deck.axes),
+            "shift_m": deck.shift.tolist(),
+            "rule": "ours[:, i] = deck_mm[:, axes[i]] * 1e-3 - shift_m[i]",
+        },
         "loaded_set": deck.loaded_set,
         "tets_source": deck.tets_source,
         "surfaces": dict(deck.surfaces),
         "params": params.as_dict(),
         "n_aggregates": deck.n_aggregates,
     }
-    mesh = mesh_from_nodes(deck.coords, deck.diameter, tets=tets, node_sets=deck.node_sets,
-                           metadata=meta)
+    mesh = mesh_from_nodes(
+        deck.coords, deck.diameter, tets=tets, node_sets=deck.node_sets, metadata=meta
+    )
     return mesh
-
-

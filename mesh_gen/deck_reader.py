@@ -110,7 +110,6 @@ FLOW_PROPERTIES: tuple[tuple[str, float, str], ...] = (
 )
 
 
-
 def deck_dir() -> Path:
     """The folder holding the paper's decks: ``$MLDPM_DECKS`` or, by default,
     ``<repo>/../shared/external/mldpm-abaqus-benchmarks`` (never copied here);
@@ -197,9 +196,13 @@ def read_keywords(path, headless_parameters: bool = False) -> list[Keyword]:
         s = raw.strip()
         if not s or s.startswith("**"):
             continue
-        if (headless_parameters and not s.startswith("*")
-                and (not blocks or blocks[0].options.get("headless") == "")
-                and len(blocks) <= 1 and re.fullmatch(r"[A-Za-z_]\w*\s*=.*", s)):
+        if (
+            headless_parameters
+            and not s.startswith("*")
+            and (not blocks or blocks[0].options.get("headless") == "")
+            and len(blocks) <= 1
+            and re.fullmatch(r"[A-Za-z_]\w*\s*=.*", s)
+        ):
             if not blocks:
                 blocks.append(Keyword("parameter", {"headless": ""}, i))
             blocks[-1].data.append((i, s))
@@ -219,10 +222,16 @@ def read_keywords(path, headless_parameters: bool = False) -> list[Keyword]:
         elif blocks:
             blocks[-1].data.append((i, s))
         else:
-            hint = (": the file starts inside a *PARAMETER block (truncated at the top?)"
-                    if re.fullmatch(r"[A-Za-z_]\w*\s*=.*", s) else "")
-            raise deck_error(path, i, f"expected an Abaqus keyword line (*...) before any data, "
-                       f"got {s[:40]!r}{hint}")
+            hint = (
+                ": the file starts inside a *PARAMETER block (truncated at the top?)"
+                if re.fullmatch(r"[A-Za-z_]\w*\s*=.*", s)
+                else ""
+            )
+            raise deck_error(
+                path,
+                i,
+                f"expected an Abaqus keyword line (*...) before any data, got {s[:40]!r}{hint}",
+            )
     return blocks
 
 
@@ -236,10 +245,14 @@ def parse_parameters(path, block: Keyword) -> dict[str, tuple[float, int]]:
     for ln, s in block.data:
         m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(\S+)", s)
         if not m:
-            raise deck_error(path, ln, f"expected 'name = value' in the *PARAMETER block, got {s[:60]!r}")
+            raise deck_error(
+                path, ln, f"expected 'name = value' in the *PARAMETER block, got {s[:60]!r}"
+            )
         name, tok = m.group(1), m.group(2)
         if name in out:
-            raise deck_error(path, ln, f"parameter {name} defined twice (first at line {out[name][1]})")
+            raise deck_error(
+                path, ln, f"parameter {name} defined twice (first at line {out[name][1]})"
+            )
         out[name] = (parse_float(tok, path, ln, f"the value of {name}"), ln)
     return out
 
@@ -251,8 +264,12 @@ def parse_nodes(path, block: Keyword, ncoord: int = 3) -> tuple[np.ndarray, np.n
     for k, (ln, s) in enumerate(block.data):
         toks = _split_data(s)
         if len(toks) != ncoord + 1:
-            raise deck_error(path, ln, f"expected a *Node line 'id, x, y, z' ({ncoord + 1} fields), "
-                       f"got {len(toks)} fields")
+            raise deck_error(
+                path,
+                ln,
+                f"expected a *Node line 'id, x, y, z' ({ncoord + 1} fields), "
+                f"got {len(toks)} fields",
+            )
         ids[k] = parse_int(toks[0], path, ln, "a node id")
         for j in range(ncoord):
             xyz[k, j] = parse_float(toks[j + 1], path, ln, "a node coordinate")
@@ -267,8 +284,12 @@ def parse_elements(path, block: Keyword, nnode: int) -> tuple[np.ndarray, np.nda
     for k, (ln, s) in enumerate(block.data):
         toks = _split_data(s)
         if len(toks) != nnode + 1:
-            raise deck_error(path, ln, f"expected an *Element, type={kind} line 'id' + {nnode} node "
-                       f"ids ({nnode + 1} fields), got {len(toks)} fields")
+            raise deck_error(
+                path,
+                ln,
+                f"expected an *Element, type={kind} line 'id' + {nnode} node "
+                f"ids ({nnode + 1} fields), got {len(toks)} fields",
+            )
         ids[k] = parse_int(toks[0], path, ln, "an element id")
         for j in range(nnode):
             conn[k, j] = parse_int(toks[j + 1], path, ln, "a node id")
@@ -283,8 +304,13 @@ def parse_id_set(path, block: Keyword) -> np.ndarray:
         toks = _split_data(s)
         if generate:
             if len(toks) not in (2, 3):
-                raise deck_error(path, ln, f"expected 'first, last[, step]' after generate, got {s!r}")
-            a, b = parse_int(toks[0], path, ln, "the first id"), parse_int(toks[1], path, ln, "the last id")
+                raise deck_error(
+                    path, ln, f"expected 'first, last[, step]' after generate, got {s!r}"
+                )
+            a, b = (
+                parse_int(toks[0], path, ln, "the first id"),
+                parse_int(toks[1], path, ln, "the last id"),
+            )
             st = parse_int(toks[2], path, ln, "the step") if len(toks) == 3 else 1
             if st <= 0 or b < a:
                 raise deck_error(path, ln, f"expected first <= last and step > 0, got {s!r}")
@@ -301,8 +327,9 @@ def _numbers(path, block: Keyword, n: int | None, what: str) -> list[float]:
     for ln, s in block.data:
         vals.extend(parse_float(t, path, ln, what) for t in _split_data(s))
     if n is not None and len(vals) != n:
-        raise deck_error(path, block.line, f"expected {n} values ({what}) under *{block.name}, "
-                   f"got {len(vals)}")
+        raise deck_error(
+            path, block.line, f"expected {n} values ({what}) under *{block.name}, got {len(vals)}"
+        )
     return vals
 
 
@@ -345,7 +372,9 @@ def read_particles_dat(path) -> ParticleData:
             raise deck_error(path, i, f"expected 'n x y z d' (5 numbers), got {len(toks)} fields")
         n = parse_int(toks[0], path, i, "a node number")
         if n != len(ids) + 1:
-            raise deck_error(path, i, f"expected node number {len(ids) + 1} (consecutive from 1), got {n}")
+            raise deck_error(
+                path, i, f"expected node number {len(ids) + 1} (consecutive from 1), got {n}"
+            )
         ids.append(n)
         xyz.append([parse_float(t, path, i, "a coordinate") for t in toks[1:4]])
         d = parse_float(toks[4], path, i, "a diameter")
@@ -356,12 +385,19 @@ def read_particles_dat(path) -> ParticleData:
     if not ids:
         raise deck_error(path, last, "expected particle lines 'n x y z d', found none")
     if nn is not None and nn != len(ids):
-        raise deck_error(path, last, f"expected {nn} nodes (header 'Number of Nodes'), file ends "
-                   f"after {len(ids)}: truncated?")
+        raise deck_error(
+            path,
+            last,
+            f"expected {nn} nodes (header 'Number of Nodes'), file ends "
+            f"after {len(ids)}: truncated?",
+        )
     dia_a = np.asarray(dia)
     if na is not None and na != int((dia_a > 0).sum()):
-        raise deck_error(path, last, f"expected {na} aggregates (header), found "
-                   f"{int((dia_a > 0).sum())} nodes with d > 0")
+        raise deck_error(
+            path,
+            last,
+            f"expected {na} aggregates (header), found {int((dia_a > 0).sum())} nodes with d > 0",
+        )
     return ParticleData(np.asarray(ids, dtype=np.int64), np.asarray(xyz), dia_a, nn, na)
 
 
@@ -378,22 +414,34 @@ def read_exchange_times(path) -> np.ndarray:
         toks = [t for t in re.split(r"[,\s]+", s) if t]
         if count is None:
             if len(toks) != 1:
-                raise deck_error(path, i, f"expected the number of exchange times alone on a line, got {s!r}")
+                raise deck_error(
+                    path, i, f"expected the number of exchange times alone on a line, got {s!r}"
+                )
             count = parse_int(toks[0], path, i, "the number of exchange times")
             if count <= 0:
-                raise deck_error(path, i, f"expected a positive number of exchange times, got {count}")
+                raise deck_error(
+                    path, i, f"expected a positive number of exchange times, got {count}"
+                )
             continue
         vals.extend(parse_float(t, path, i, "an exchange time") for t in toks)
     if count is None:
         raise deck_error(path, len(lines), "expected the number of exchange times, found none")
     if len(vals) != count:
-        raise deck_error(path, len(lines), f"expected {count} exchange times (header), got {len(vals)}"
-                   + (": truncated?" if len(vals) < count else ""))
+        raise deck_error(
+            path,
+            len(lines),
+            f"expected {count} exchange times (header), got {len(vals)}"
+            + (": truncated?" if len(vals) < count else ""),
+        )
     t = np.asarray(vals)
     if np.any(t <= 0) or np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(np.r_[0.0, t]) <= 0))
-        raise deck_error(path, None, f"expected positive, strictly increasing exchange times; "
-                   f"time #{k + 1} = {t[k]} breaks it")
+        raise deck_error(
+            path,
+            None,
+            f"expected positive, strictly increasing exchange times; "
+            f"time #{k + 1} = {t[k]} breaks it",
+        )
     return t
 
 
@@ -417,7 +465,9 @@ def read_facet_mp(path) -> np.ndarray:
             if n_tets is None:
                 raise deck_error(path, i, "expected 'Number of LDPM tets: N' before the first tet")
             if cur is not None and len(cur) != 12:
-                raise deck_error(path, i, f"expected 12 facet lines for tet {len(rows)}, got {len(cur)}")
+                raise deck_error(
+                    path, i, f"expected 12 facet lines for tet {len(rows)}, got {len(cur)}"
+                )
             k = parse_int(m.group(1), path, i, "a tet index")
             if k != len(rows) + 1:
                 raise deck_error(path, i, f"expected 'Tet index: {len(rows) + 1}', got {k}")
@@ -428,17 +478,27 @@ def read_facet_mp(path) -> np.ndarray:
         if cur is None:
             raise deck_error(path, i, f"expected 'Tet index: 1', got {s[:40]!r}")
         if len(cur) == 12:
-            raise deck_error(path, i, f"expected 'Tet index: {len(rows) + 1}' after 12 facet lines "
-                       f"of tet {len(rows)}, got {s[:40]!r}")
+            raise deck_error(
+                path,
+                i,
+                f"expected 'Tet index: {len(rows) + 1}' after 12 facet lines "
+                f"of tet {len(rows)}, got {s[:40]!r}",
+            )
         cur.append(parse_int(s, path, i, "a flow node id"))
     last = len(lines)
     if n_tets is None:
         raise deck_error(path, last, "expected 'Number of LDPM tets: N', found none")
     if cur is not None and len(cur) != 12:
-        raise deck_error(path, last, f"expected 12 facet lines for tet {len(rows)} (from line "
-                   f"{cur_line}), file ends after {len(cur)}: truncated?")
+        raise deck_error(
+            path,
+            last,
+            f"expected 12 facet lines for tet {len(rows)} (from line "
+            f"{cur_line}), file ends after {len(cur)}: truncated?",
+        )
     if len(rows) != n_tets:
-        raise deck_error(path, last, f"expected {n_tets} tets (header), got {len(rows)}: truncated?")
+        raise deck_error(
+            path, last, f"expected {n_tets} tets (header), got {len(rows)}: truncated?"
+        )
     return np.asarray(rows, dtype=np.int64).reshape(-1, 12)
 
 
@@ -456,15 +516,22 @@ def read_face_facets(path) -> tuple[np.ndarray, np.ndarray]:
             continue
         toks = s.split()
         if len(toks) != 10:
-            raise deck_error(path, i, f"expected 'n nx ny nz ex ey ez fx fy fz' (10 numbers), "
-                       f"got {len(toks)} fields")
+            raise deck_error(
+                path,
+                i,
+                f"expected 'n nx ny nz ex ey ez fx fy fz' (10 numbers), got {len(toks)} fields",
+            )
         ids.append(parse_int(toks[0], path, i, "a node number"))
         tri.append([parse_float(t, path, i, "a coordinate") for t in toks[1:]])
     if not ids:
         raise deck_error(path, len(lines), "expected sub-triangle lines, found none")
     if len(ids) % 6:
-        raise deck_error(path, len(lines), f"expected 6 sub-triangles per boundary face, got "
-                   f"{len(ids)} lines (not a multiple of 6): truncated?")
+        raise deck_error(
+            path,
+            len(lines),
+            f"expected 6 sub-triangles per boundary face, got "
+            f"{len(ids)} lines (not a multiple of 6): truncated?",
+        )
     return np.asarray(ids, dtype=np.int64), np.asarray(tri).reshape(-1, 3, 3)
 
 
@@ -500,23 +567,32 @@ def read_flow_deck(path) -> FlowDeck:
     if not nodes:
         raise deck_error(path, None, "expected a *Node block (flow nodes), found none")
     if not u1:
-        raise deck_error(path, None, "expected an *ELEMENT, TYPE=U1 block (flow elements), found none")
+        raise deck_error(
+            path, None, "expected an *ELEMENT, TYPE=U1 block (flow elements), found none"
+        )
     ids, xyz = parse_nodes(path, nodes[0])
     _check_consecutive(path, nodes[0], ids, "node")
     _, conn = parse_elements(path, u1[0], 2)
     bad = (conn < 1) | (conn > len(ids))
     if bad.any():
         k = int(np.argwhere(bad.any(axis=1))[0, 0])
-        raise deck_error(path, u1[0].data[k][0], f"expected flow node ids in 1..{len(ids)}, got "
-                   f"{conn[k].tolist()}")
+        raise deck_error(
+            path,
+            u1[0].data[k][0],
+            f"expected flow node ids in 1..{len(ids)}, got {conn[k].tolist()}",
+        )
     props: dict[str, float] = {}
     uel = [b for b in blocks if b.name == "uel property"]
     if not uel:
         raise deck_error(path, None, "expected a *UEL PROPERTY block (flow material), found none")
     vals = _numbers(path, uel[0], None, "a flow property")
     if len(vals) < 8:
-        raise deck_error(path, uel[0].line, f"expected at least 8 flow properties (rho_f, mu_f, K_f, "
-                   f"kappa_0, M_b, b, p_0, k_time), got {len(vals)}")
+        raise deck_error(
+            path,
+            uel[0].line,
+            f"expected at least 8 flow properties (rho_f, mu_f, K_f, "
+            f"kappa_0, M_b, b, p_0, k_time), got {len(vals)}",
+        )
     for (key, fac, _unit), v in zip(FLOW_PROPERTIES, vals, strict=False):
         props[key] = v * fac
     dt = period = None
@@ -524,8 +600,12 @@ def read_flow_deck(path) -> FlowDeck:
     if ht:
         v = _numbers(path, ht[0], None, "a step time")
         if len(v) < 2:
-            raise deck_error(path, ht[0].line, f"expected 'initial increment, time period' under "
-                       f"*Heat Transfer, got {len(v)} values")
+            raise deck_error(
+                path,
+                ht[0].line,
+                f"expected 'initial increment, time period' under "
+                f"*Heat Transfer, got {len(v)} values",
+            )
         dt, period = v[0], v[1]
     amp = _amplitude(path, blocks)
     bcs = []
@@ -549,8 +629,9 @@ def _amplitude(path, blocks: list[Keyword]) -> np.ndarray | None:
         return None
     v = _numbers(path, amp[0], None, "an amplitude value")
     if len(v) % 2 or not v:
-        raise deck_error(path, amp[0].line, f"expected (time, value) pairs under *Amplitude, got "
-                   f"{len(v)} values")
+        raise deck_error(
+            path, amp[0].line, f"expected (time, value) pairs under *Amplitude, got {len(v)} values"
+        )
     return np.asarray(v).reshape(-1, 2)
 
 
@@ -558,8 +639,9 @@ def _check_consecutive(path, block: Keyword, ids: np.ndarray, what: str) -> None
     bad = np.flatnonzero(ids != np.arange(1, len(ids) + 1))
     if bad.size:
         k = int(bad[0])
-        raise deck_error(path, block.data[k][0], f"expected {what} id {k + 1} (consecutive from 1), "
-                   f"got {ids[k]}")
+        raise deck_error(
+            path, block.data[k][0], f"expected {what} id {k + 1} (consecutive from 1), got {ids[k]}"
+        )
 
 
 def _set_name(deck_name: str) -> str:
@@ -684,8 +766,10 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
         raise DeckError(f"{path}: deck not found")
     files = deck_files(path)
     if "particles" not in files:
-        raise DeckError(f"{path}: expected the particle file {path.stem}_particles.dat beside "
-                        f"the deck (node coordinates and diameters), not found")
+        raise DeckError(
+            f"{path}: expected the particle file {path.stem}_particles.dat beside "
+            f"the deck (node coordinates and diameters), not found"
+        )
     own_tets = tets == "deck"
     blocks = read_keywords(path, headless_parameters=not own_tets)
     nlines = len(read_lines(path))
@@ -695,14 +779,21 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
     for b in param_blocks:
         raw.update(parse_parameters(path, b))
     node_b = [b for b in blocks if b.name == "node"]
-    tet_b = [b for b in blocks if b.name == "element" and b.options.get("type", "").upper() == "VU4"]
+    tet_b = [
+        b for b in blocks if b.name == "element" and b.options.get("type", "").upper() == "VU4"
+    ]
     if own_tets and (not node_b or not tet_b):
-        missing = " and ".join(n for n, bl in (("*Node", node_b), ("*Element, type=VU4", tet_b))
-                               if not bl)
+        missing = " and ".join(
+            n for n, bl in (("*Node", node_b), ("*Element, type=VU4", tet_b)) if not bl
+        )
         last = blocks[-1].name if blocks else "nothing"
-        raise deck_error(path, nlines, f"expected {missing} (the LDPM particles and tets); the file "
-                   f"ends at line {nlines} after *{last}: truncated deck? (a fragment with a "
-                   f"complete _particles.dat can be tetrahedralized: [mesh] tets = \"delaunay\")")
+        raise deck_error(
+            path,
+            nlines,
+            f"expected {missing} (the LDPM particles and tets); the file "
+            f"ends at line {nlines} after *{last}: truncated deck? (a fragment with a "
+            f'complete _particles.dat can be tetrahedralized: [mesh] tets = "delaunay")',
+        )
     pd = read_particles_dat(files["particles"])
     if node_b:
         ids, xyz = parse_nodes(path, node_b[0])
@@ -715,19 +806,26 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
         bad = (conn < 1) | (conn > len(ids))
         if bad.any():
             k = int(np.argwhere(bad.any(axis=1))[0, 0])
-            raise deck_error(path, tet_b[0].data[k][0], f"expected node ids in 1..{len(ids)}, got "
-                       f"{conn[k].tolist()}")
+            raise deck_error(
+                path,
+                tet_b[0].data[k][0],
+                f"expected node ids in 1..{len(ids)}, got {conn[k].tolist()}",
+            )
         conn = conn - 1
 
     if pd.coords.shape != xyz.shape:
-        raise DeckError(f"{files['particles']}: expected {len(ids)} particles (as the *Node "
-                        f"block of {path.name}), got {len(pd.ids)}")
+        raise DeckError(
+            f"{files['particles']}: expected {len(ids)} particles (as the *Node "
+            f"block of {path.name}), got {len(pd.ids)}"
+        )
     dev = np.abs(pd.coords - xyz).max()
     if dev > 1e-9 * max(1.0, np.abs(xyz).max()):
         k = int(np.argmax(np.abs(pd.coords - xyz).max(axis=1)))
-        raise DeckError(f"{files['particles']}: node {k + 1} at {pd.coords[k].tolist()} differs "
-                        f"from *Node {k + 1} of {path.name} at {xyz[k].tolist()}; expected the "
-                        f"same nodes")
+        raise DeckError(
+            f"{files['particles']}: node {k + 1} at {pd.coords[k].tolist()} differs "
+            f"from *Node {k + 1} of {path.name} at {xyz[k].tolist()}; expected the "
+            f"same nodes"
+        )
 
     # node sets (the assembly's, instance-qualified), in the deck's naming
     raw_sets: dict[str, np.ndarray] = {}
@@ -783,8 +881,12 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
     if dyn:
         v = _numbers(path, dyn[0], None, "a step time")
         if len(v) != 2 or v[0] <= 0 or v[1] <= 0:
-            raise deck_error(path, dyn[0].line + 1, f"expected 'time increment, time period' (two "
-                       f"positive numbers) under *Dynamic, Explicit, got {v}")
+            raise deck_error(
+                path,
+                dyn[0].line + 1,
+                f"expected 'time increment, time period' (two "
+                f"positive numbers) under *Dynamic, Explicit, got {v}",
+            )
         dt, t_sim = v
 
     pressure, amp_name = 0.0, None
@@ -793,7 +895,9 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
             for ln, s in b.data:
                 t = _split_data(s)
                 if len(t) != 3:
-                    raise deck_error(path, ln, f"expected 'surface, P, magnitude' under *Dsload, got {s!r}")
+                    raise deck_error(
+                        path, ln, f"expected 'surface, P, magnitude' under *Dsload, got {s!r}"
+                    )
                 pressure = parse_float(t[2], path, ln, "a pressure magnitude") * MPA
             amp_name = b.options.get("amplitude")
     fixed = []
@@ -822,23 +926,35 @@ def read_deck(inp_path, tets: str = "deck") -> Deck:
         flow.pressure_bcs = [(rename.get(k, k), v) for k, v in flow.pressure_bcs]
     exch = read_exchange_times(files["exchange"]) if "exchange" in files else None
     return Deck(
-        path=str(path), stem=path.stem, coords=coords_m, diameter=pd.diameter * MM,
-        axes=tuple(int(a) for a in axes), shift=shift,
+        path=str(path),
+        stem=path.stem,
+        coords=coords_m,
+        diameter=pd.diameter * MM,
+        axes=tuple(int(a) for a in axes),
+        shift=shift,
         tets=conn if conn is not None else delaunay_tets(coords_m, node_sets),
         tets_source="deck" if conn is not None else "delaunay",
-        node_sets=node_sets, deck_node_sets=deck_sets, surfaces=surfaces,
-        set_names=set_names, material=material,
-        raw_parameters={k: v for k, (v, _) in raw.items()}, dt=dt, t_sim=t_sim,
-        amplitude=_amplitude(path, blocks), surface_pressure=pressure,
-        surface_pressure_amplitude=amp_name, loaded_set=loaded, skin_triangles=skin_tri,
+        node_sets=node_sets,
+        deck_node_sets=deck_sets,
+        surfaces=surfaces,
+        set_names=set_names,
+        material=material,
+        raw_parameters={k: v for k, (v, _) in raw.items()},
+        dt=dt,
+        t_sim=t_sim,
+        amplitude=_amplitude(path, blocks),
+        surface_pressure=pressure,
+        surface_pressure_amplitude=amp_name,
+        loaded_set=loaded,
+        skin_triangles=skin_tri,
         skin_elastic=skin_el,
-        fixed_dofs=fixed, exchange_times=exch, flow=flow,
+        fixed_dofs=fixed,
+        exchange_times=exch,
+        flow=flow,
         n_aggregates=int((pd.diameter > 0).sum()),
         files={k: str(v) for k, v in files.items()},
     )
 
 
-
 #: where the tets of an imported deck come from (``[mesh] tets``)
 TET_SOURCES = ("deck", "delaunay")
-

@@ -182,8 +182,11 @@ class HollowCylinder:
                 pts.append(np.array([[0.0, 0.0, z]]))
             for k in range(1, nr):
                 radius = ri + k * (ro - ri) / nr
-                pts.append(self._ring(radius, max(3, int(round(2 * np.pi * radius / spacing))),
-                                      z, rng, 0.0))
+                pts.append(
+                    self._ring(
+                        radius, max(3, int(round(2 * np.pi * radius / spacing))), z, rng, 0.0
+                    )
+                )
         return np.concatenate(pts)
 
     def node_sets(self, coords: np.ndarray) -> dict[str, np.ndarray]:

@@ -56,20 +56,51 @@ GROUPS = {
 }
 #: trailing shape of every field; the leading dimension is named by the group's count
 TRAILING = {
-    "particles": {"coords": (3,), "diameter": (), "cell_volume": (), "cell_centroid_offset": (3,),
-                  "cell_second_moment": (3, 3)},
+    "particles": {
+        "coords": (3,),
+        "diameter": (),
+        "cell_volume": (),
+        "cell_centroid_offset": (3,),
+        "cell_second_moment": (3, 3),
+    },
     "tets": {"nodes": (4,), "volume": (), "tet_point": (3,)},
-    "facets": {"particles": (2,), "tet": (), "vertices": (3, 3), "centroid": (3,), "area": (),
-               "projected_area": (), "normal": (3,), "m": (3,), "l": (3,),
-               "plane_normal": (3,), "edge_length": ()},
+    "facets": {
+        "particles": (2,),
+        "tet": (),
+        "vertices": (3, 3),
+        "centroid": (3,),
+        "area": (),
+        "projected_area": (),
+        "normal": (3,),
+        "m": (3,),
+        "l": (3,),
+        "plane_normal": (3,),
+        "edge_length": (),
+    },
     "boundary_faces": {"nodes": (3,), "tet": (), "area": (), "normal": (3,), "centroid": (3,)},
-    "flow": {"node_coords": (3,), "nodes": (2,), "boundary_face": (), "face_area": (),
-             "face_normal": (3,), "direction": (3,), "length": (), "area": (),
-             "half_length": (2,), "volume": (2,), "facets": (2, 3), "facet_length": (2, 3)},
+    "flow": {
+        "node_coords": (3,),
+        "nodes": (2,),
+        "boundary_face": (),
+        "face_area": (),
+        "face_normal": (3,),
+        "direction": (3,),
+        "length": (),
+        "area": (),
+        "half_length": (2,),
+        "volume": (2,),
+        "facets": (2, 3),
+        "facet_length": (2, 3),
+    },
 }
 # the flow group has two leading sizes: node_coords has n_flow_nodes rows
-_LEADING_FIELD = {"particles": "coords", "tets": "nodes", "facets": "particles",
-                  "boundary_faces": "nodes", "flow": "nodes"}
+_LEADING_FIELD = {
+    "particles": "coords",
+    "tets": "nodes",
+    "facets": "particles",
+    "boundary_faces": "nodes",
+    "flow": "nodes",
+}
 
 
 class MeshFileError(ValueError):
@@ -103,17 +134,26 @@ def _read_dataset(path: Path, h5, name: str) -> np.ndarray:
         arr = ds[()]
         stored = ds.attrs.get(CHECKSUM_ATTR, None)
     except (OSError, KeyError, RuntimeError) as exc:
-        raise MeshChecksumError(f"{path}: {name} cannot be read ({exc}); the file is damaged: "
-                                "regenerate it with mldpm-mesh", name) from None
+        raise MeshChecksumError(
+            f"{path}: {name} cannot be read ({exc}); the file is damaged: "
+            "regenerate it with mldpm-mesh",
+            name,
+        ) from None
     if isinstance(stored, bytes):
         stored = stored.decode()
     if stored is None:
-        raise MeshChecksumError(f"{path}: {name} has no checksum; the file was not written by "
-                                "this version's writer or was edited: regenerate it with "
-                                "mldpm-mesh", name)
+        raise MeshChecksumError(
+            f"{path}: {name} has no checksum; the file was not written by "
+            "this version's writer or was edited: regenerate it with "
+            "mldpm-mesh",
+            name,
+        )
     if dataset_checksum(arr) != stored:
-        raise MeshChecksumError(f"{path}: {name} does not match its checksum; the file is "
-                                "damaged or was edited: regenerate it with mldpm-mesh", name)
+        raise MeshChecksumError(
+            f"{path}: {name} does not match its checksum; the file is "
+            "damaged or was edited: regenerate it with mldpm-mesh",
+            name,
+        )
     return arr
 
 
@@ -199,12 +239,16 @@ def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
         if isinstance(tag, bytes):
             tag = tag.decode()
         if tag != FORMAT_TAG:
-            raise MeshFileError(f"{path}: not an M-LDPM mesh file (format attribute {tag!r}, "
-                                f"expected {FORMAT_TAG!r}); make one with mldpm-mesh")
+            raise MeshFileError(
+                f"{path}: not an M-LDPM mesh file (format attribute {tag!r}, "
+                f"expected {FORMAT_TAG!r}); make one with mldpm-mesh"
+            )
         version = int(h5.attrs.get("format_version", -1))
         if version != MESH_FORMAT_VERSION:
-            raise MeshFileError(f"{path}: mesh format version {version}, this reader needs "
-                                f"{MESH_FORMAT_VERSION}; regenerate it with mldpm-mesh")
+            raise MeshFileError(
+                f"{path}: mesh format version {version}, this reader needs "
+                f"{MESH_FORMAT_VERSION}; regenerate it with mldpm-mesh"
+            )
         parts = {}
         sizes = {}
         for gname, cls in GROUPS.items():
@@ -223,29 +267,42 @@ def read_mesh(path: str | Path, verify_fingerprint: bool = True) -> Mesh:
                 n0 = arr.shape[0] if arr.ndim else -1
                 expect_lead = n0 if (gname == "flow" and name == "node_coords") else lead
                 if arr.shape != (expect_lead, *trailing):
-                    raise MeshFileError(f"{path}: /{gname}/{name} has shape {arr.shape}, "
-                                        f"expected ({expect_lead}, {', '.join(map(str, trailing))})")
+                    raise MeshFileError(
+                        f"{path}: /{gname}/{name} has shape {arr.shape}, "
+                        f"expected ({expect_lead}, {', '.join(map(str, trailing))})"
+                    )
             parts[gname] = cls(**kwargs)
         sets = {}
         for gname in ("node_sets", "face_sets"):
-            sets[gname] = {k: _read_dataset(path, h5, f"/{gname}/{k}") for k in h5[gname]} \
-                if gname in h5 else {}
+            sets[gname] = (
+                {k: _read_dataset(path, h5, f"/{gname}/{k}") for k in h5[gname]}
+                if gname in h5
+                else {}
+            )
         metadata = json.loads(h5.attrs.get("metadata", "{}"))
         fingerprint = h5.attrs.get("fingerprint", "")
         if isinstance(fingerprint, bytes):
             fingerprint = fingerprint.decode()
-    mesh = Mesh(particles=parts["particles"], tets=parts["tets"], facets=parts["facets"],
-                boundary_faces=parts["boundary_faces"], flow=parts["flow"],
-                node_sets=sets["node_sets"], face_sets=sets["face_sets"], metadata=metadata,
-                fingerprint=str(fingerprint))
+    mesh = Mesh(
+        particles=parts["particles"],
+        tets=parts["tets"],
+        facets=parts["facets"],
+        boundary_faces=parts["boundary_faces"],
+        flow=parts["flow"],
+        node_sets=sets["node_sets"],
+        face_sets=sets["face_sets"],
+        metadata=metadata,
+        fingerprint=str(fingerprint),
+    )
     _check_ranges(mesh, path, sizes)
     if verify_fingerprint:
-        actual = fingerprint_arrays(mesh.particles.coords, mesh.particles.diameter,
-                                    mesh.tets.nodes)
+        actual = fingerprint_arrays(mesh.particles.coords, mesh.particles.diameter, mesh.tets.nodes)
         if actual != mesh.fingerprint:
-            raise MeshFileError(f"{path}: stored fingerprint {mesh.fingerprint[:12]}... does not "
-                                f"match the arrays ({actual[:12]}...); the file is corrupt or "
-                                "was edited")
+            raise MeshFileError(
+                f"{path}: stored fingerprint {mesh.fingerprint[:12]}... does not "
+                f"match the arrays ({actual[:12]}...); the file is corrupt or "
+                "was edited"
+            )
     return mesh
 
 
@@ -270,5 +327,6 @@ def _check_ranges(mesh: Mesh, path: Path, sizes: dict) -> None:
     if fl.size and (fl.min() < -1 or fl.max() >= n_f):
         raise MeshFileError(f"{path}: /flow/facets holds ids outside -1..{n_f - 1}")
     if mesh.flow.n_nodes != n_t + n_b:
-        raise MeshFileError(f"{path}: {mesh.flow.n_nodes} flow nodes, expected tets + boundary "
-                            f"faces = {n_t + n_b}")
+        raise MeshFileError(
+            f"{path}: {mesh.flow.n_nodes} flow nodes, expected tets + boundary faces = {n_t + n_b}"
+        )

@@ -106,33 +106,47 @@ def read_preprocessor(directory, geo_name: str, unit: str = "mm", node_sets=None
     bad = np.flatnonzero(((tets < 0) | (tets >= len(xyz))).any(axis=1))
     if bad.size:
         k = int(bad[0])
-        raise deck_error(f["tets"], where[k], f"expected node ids in 0..{len(xyz) - 1}, got "
-                   f"{tets[k].tolist()}")
+        raise deck_error(
+            f["tets"], where[k], f"expected node ids in 0..{len(xyz) - 1}, got {tets[k].tolist()}"
+        )
     if not f["particles"].is_file():
         raise DeckError(f"{f['particles']}: expected the particles file (diameters), not found")
     par, pwhere = _table(f["particles"], 5, "'n x y z d'")
     if len(par) != len(xyz):
-        raise deck_error(f["particles"], pwhere[-1], f"expected {len(xyz)} particles (as "
-                   f"{f['nodes'].name}), got {len(par)}")
+        raise deck_error(
+            f["particles"],
+            pwhere[-1],
+            f"expected {len(xyz)} particles (as {f['nodes'].name}), got {len(par)}",
+        )
     ids = par[:, 0]
     bad = np.flatnonzero(ids != np.arange(len(ids)))
     if bad.size:
         k = int(bad[0])
-        raise deck_error(f["particles"], pwhere[k], f"expected particle number {k} (zero-based, "
-                   f"consecutive), got {ids[k]:g}")
+        raise deck_error(
+            f["particles"],
+            pwhere[k],
+            f"expected particle number {k} (zero-based, consecutive), got {ids[k]:g}",
+        )
     tol = 1e-9 * max(1.0, float(np.abs(xyz).max()))
     off = np.flatnonzero(np.abs(par[:, 1:4] - xyz).max(axis=1) > tol)
     if off.size:
         k = int(off[0])
-        raise deck_error(f["particles"], pwhere[k], f"expected particle {k} at node {k} of "
-                   f"{f['nodes'].name} {xyz[k].tolist()}, got {par[k, 1:4].tolist()}")
+        raise deck_error(
+            f["particles"],
+            pwhere[k],
+            f"expected particle {k} at node {k} of "
+            f"{f['nodes'].name} {xyz[k].tolist()}, got {par[k, 1:4].tolist()}",
+        )
     if np.any(par[:, 4] < 0):
         k = int(np.flatnonzero(par[:, 4] < 0)[0])
         raise deck_error(f["particles"], pwhere[k], f"expected a diameter >= 0, got {par[k, 4]}")
-    meta = {"source": "ldpm-preprocessor", "files": str(Path(directory).resolve()),
-            "geo_name": geo_name, "unit": unit}
-    return mesh_from_nodes(xyz * L, par[:, 4] * L, tets=tets, node_sets=node_sets,
-                           metadata=meta)
+    meta = {
+        "source": "ldpm-preprocessor",
+        "files": str(Path(directory).resolve()),
+        "geo_name": geo_name,
+        "unit": unit,
+    }
+    return mesh_from_nodes(xyz * L, par[:, 4] * L, tets=tets, node_sets=node_sets, metadata=meta)
 
 
 def read_facets(directory, geo_name: str, unit: str = "mm") -> dict[str, np.ndarray]:
@@ -145,19 +159,23 @@ def read_facets(directory, geo_name: str, unit: str = "mm") -> dict[str, np.ndar
     f = preprocessor_files(directory, geo_name)
     L = _scale(unit)
     verts, _ = _table(f["facetsVertices"], 3, "'X Y Z'")
-    fac, where = _table(f["facets"], 19, "'Tet IDx IDy IDz Vol pArea cx cy cz px py pz qx qy "
-                        "qz sx sy sz mF'")
+    fac, where = _table(
+        f["facets"], 19, "'Tet IDx IDy IDz Vol pArea cx cy cz px py pz qx qy qz sx sy sz mF'"
+    )
     vid = fac[:, 1:4].astype(np.int64)
     bad = np.flatnonzero(((vid < 0) | (vid >= len(verts))).any(axis=1))
     if bad.size:
         k = int(bad[0])
-        raise deck_error(f["facets"], where[k], f"expected vertex ids in 0..{len(verts) - 1}, got "
-                   f"{vid[k].tolist()}")
+        raise deck_error(
+            f["facets"],
+            where[k],
+            f"expected vertex ids in 0..{len(verts) - 1}, got {vid[k].tolist()}",
+        )
     return {
         "tet": fac[:, 0].astype(np.int64),
         "vertices": verts[vid] * L,
-        "volume": fac[:, 4] * L ** 3,
-        "projected_area": fac[:, 5] * L ** 2,
+        "volume": fac[:, 4] * L**3,
+        "projected_area": fac[:, 5] * L**2,
         "centroid": fac[:, 6:9] * L,
         "normal": fac[:, 9:12],
         "q": fac[:, 12:15],
@@ -223,12 +241,21 @@ def write_preprocessor(mesh, directory, geo_name: str, unit: str = "mm") -> dict
     f = preprocessor_files(d, geo_name)
     src = "// written by mldpm mesh_gen.ldpm_preprocessor from our mesh.h5"
     x = mesh.particles.coords / L
-    np.savetxt(f["nodes"], x, fmt="%.17g",
-               header=f"{src}\n// Node Data File\n// Data Structure:\n// X Y Z", comments="")
-    np.savetxt(f["tets"], mesh.tets.nodes, fmt="%d",
-               header=f"{src}\n// Tetrahedra Data File\n// Data Structure:\n"
-                      "// Node 1 Node 2 Node 3 Node 4\n// Note: Node numbers are zero-indexed",
-               comments="")
+    np.savetxt(
+        f["nodes"],
+        x,
+        fmt="%.17g",
+        header=f"{src}\n// Node Data File\n// Data Structure:\n// X Y Z",
+        comments="",
+    )
+    np.savetxt(
+        f["tets"],
+        mesh.tets.nodes,
+        fmt="%d",
+        header=f"{src}\n// Tetrahedra Data File\n// Data Structure:\n"
+        "// Node 1 Node 2 Node 3 Node 4\n// Note: Node numbers are zero-indexed",
+        comments="",
+    )
     par = np.column_stack([np.arange(mesh.particles.n), x, mesh.particles.diameter / L])
     with open(f["particles"], "w") as fh:
         fh.write(f"# {src[3:]}\n# [n x y z d]\n# Note: Node numbers are zero-indexed\n\n")
@@ -251,20 +278,47 @@ def write_preprocessor(mesh, directory, geo_name: str, unit: str = "mm") -> dict
     xj = x[mesh.facets.particles[order, 1]]
 
     def pyramid(apex):
-        return np.abs(np.einsum("ij,ij->i", tri[:, 0] - apex,
-                                np.cross(tri[:, 1] - apex, tri[:, 2] - apex))) / 6.0
+        return (
+            np.abs(
+                np.einsum(
+                    "ij,ij->i", tri[:, 0] - apex, np.cross(tri[:, 1] - apex, tri[:, 2] - apex)
+                )
+            )
+            / 6.0
+        )
 
     vol = pyramid(xi) + pyramid(xj)
     nf = fc.n
     vid = np.arange(3 * nf).reshape(nf, 3)
-    data = np.column_stack([fc.tet[order], vid, vol, fc.projected_area[order] / L ** 2,
-                            fc.centroid[order] / L, n_vec, q, s, np.zeros(nf)])
+    data = np.column_stack(
+        [
+            fc.tet[order],
+            vid,
+            vol,
+            fc.projected_area[order] / L**2,
+            fc.centroid[order] / L,
+            n_vec,
+            q,
+            s,
+            np.zeros(nf),
+        ]
+    )
     fmt = ["%d"] * 4 + ["%.17g"] * 14 + ["%d"]
-    np.savetxt(f["facets"], data, fmt=fmt, comments="",
-               header=f"{src}\n// Facet Data File\n// Data Structure:\n"
-                      "// Tet IDx IDy IDz Vol pArea cx cy cz px py pz qx qy qz sx sy sz mF\n"
-                      "// One line per facet, ordering is Tet 1 (Facet 1-12),...,Tet N "
-                      "(Facet 1-12)\n// Note: All indices are zero-indexed")
-    np.savetxt(f["facetsVertices"], tri.reshape(-1, 3), fmt="%.17g", comments="",
-               header=f"{src}\n// Facet Vertex Data File\n// Data Structure:\n// X Y Z")
+    np.savetxt(
+        f["facets"],
+        data,
+        fmt=fmt,
+        comments="",
+        header=f"{src}\n// Facet Data File\n// Data Structure:\n"
+        "// Tet IDx IDy IDz Vol pArea cx cy cz px py pz qx qy qz sx sy sz mF\n"
+        "// One line per facet, ordering is Tet 1 (Facet 1-12),...,Tet N "
+        "(Facet 1-12)\n// Note: All indices are zero-indexed",
+    )
+    np.savetxt(
+        f["facetsVertices"],
+        tri.reshape(-1, 3),
+        fmt="%.17g",
+        comments="",
+        header=f"{src}\n// Facet Vertex Data File\n// Data Structure:\n// X Y Z",
+    )
     return f

@@ -44,8 +44,11 @@ def _fix(obj) -> None:
     for f in fields(obj):
         v = getattr(obj, f.name)
         if isinstance(v, np.ndarray):
-            dt = INDEX if np.issubdtype(v.dtype, np.integer) else (
-                np.bool_ if v.dtype == np.bool_ else REAL)
+            dt = (
+                INDEX
+                if np.issubdtype(v.dtype, np.integer)
+                else (np.bool_ if v.dtype == np.bool_ else REAL)
+            )
             object.__setattr__(obj, f.name, np.ascontiguousarray(v, dtype=dt))
 
 
@@ -81,7 +84,6 @@ class Particles(_Table):
     cell_second_moment: np.ndarray
 
 
-
 @dataclass(frozen=True)
 class Tets(_Table):
     #: (n_tets, 4) particle ids, positively oriented (positive volume)
@@ -90,7 +92,6 @@ class Tets(_Table):
     volume: np.ndarray
     #: (n_tets, 3) tet point (the flow node of the tet) [m]
     tet_point: np.ndarray
-
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,6 @@ class Facets(_Table):
     edge_length: np.ndarray
 
 
-
 @dataclass(frozen=True)
 class BoundaryFaces(_Table):
     """Tet faces on the domain boundary (the surface triangles)."""
@@ -136,7 +136,6 @@ class BoundaryFaces(_Table):
     normal: np.ndarray
     #: (n_bfaces, 3) triangle centroid [m]
     centroid: np.ndarray
-
 
 
 @dataclass(frozen=True)

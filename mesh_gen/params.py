@@ -74,8 +74,14 @@ class MeshParams:
 
     def digest(self) -> str:
         """Hash that identifies the mesh these parameters make (cache key)."""
-        blob = json.dumps({"params": self.as_dict(), "format": MESH_FORMAT_VERSION,
-                           "generator": GENERATOR_VERSION}, sort_keys=True)
+        blob = json.dumps(
+            {
+                "params": self.as_dict(),
+                "format": MESH_FORMAT_VERSION,
+                "generator": GENERATOR_VERSION,
+            },
+            sort_keys=True,
+        )
         return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -85,8 +91,12 @@ def decks_dir() -> Path:
     env = os.environ.get(DECKS_ENV)
     if env:
         return Path(env).expanduser()
-    return Path(__file__).resolve().parents[1].parent / "shared" / "external" / \
-        "mldpm-abaqus-benchmarks"
+    return (
+        Path(__file__).resolve().parents[1].parent
+        / "shared"
+        / "external"
+        / "mldpm-abaqus-benchmarks"
+    )
 
 
 @dataclass(frozen=True)
@@ -104,14 +114,24 @@ class DeckMeshParams:
 
     def as_dict(self) -> dict:
         """What identifies the mesh (the path is recorded apart, in ``metadata["deck"]``)."""
-        return {"geometry": self.geometry, "content": self.content, "tets": self.tets,
-                "importer_version": self.importer_version}
+        return {
+            "geometry": self.geometry,
+            "content": self.content,
+            "tets": self.tets,
+            "importer_version": self.importer_version,
+        }
 
     def digest(self) -> str:
         """Cache key: the deck's content (not its path), tet source, format and importer."""
-        blob = json.dumps({"deck_content": self.content, "tets": self.tets,
-                           "format": MESH_FORMAT_VERSION, "importer": self.importer_version},
-                          sort_keys=True)
+        blob = json.dumps(
+            {
+                "deck_content": self.content,
+                "tets": self.tets,
+                "format": MESH_FORMAT_VERSION,
+                "importer": self.importer_version,
+            },
+            sort_keys=True,
+        )
         return hashlib.sha256(blob.encode()).hexdigest()
 
 
@@ -134,24 +154,35 @@ def _read_deck_params(case: Case, sec) -> DeckMeshParams:
     tets = sec.get_str("tets", "deck", choices=("deck", "delaunay"))
     other = [k for k in sec.keys() if k not in ("deck", "tets")]
     if other:
-        raise sec.error(other[0], "does not go with [mesh] deck (the deck fixes the whole mesh); "
-                        "remove it, or remove deck to generate a mesh")
+        raise sec.error(
+            other[0],
+            "does not go with [mesh] deck (the deck fixes the whole mesh); "
+            "remove it, or remove deck to generate a mesh",
+        )
     p = Path(v).expanduser()
     if not p.is_absolute():
         folder = decks_dir()
         if not folder.is_dir():
-            raise sec.error("deck", f"{v!r} is relative to the decks folder {folder}, which does "
-                            f"not exist; set ${DECKS_ENV} to the folder holding the paper's decks "
-                            "(e.g. .../mldpm-abaqus-benchmarks) or give an absolute path")
+            raise sec.error(
+                "deck",
+                f"{v!r} is relative to the decks folder {folder}, which does "
+                f"not exist; set ${DECKS_ENV} to the folder holding the paper's decks "
+                "(e.g. .../mldpm-abaqus-benchmarks) or give an absolute path",
+            )
         p = folder / p
     if p.suffix.lower() != ".inp":
         raise sec.error("deck", f"expected the deck's LDPM .inp file, got {str(p)!r}")
     if not p.is_file():
-        raise sec.error("deck", f"{p} not found (decks folder: {decks_dir()}, from "
-                        f"${DECKS_ENV} or the default); check the path")
+        raise sec.error(
+            "deck",
+            f"{p} not found (decks folder: {decks_dir()}, from "
+            f"${DECKS_ENV} or the default); check the path",
+        )
     if not p.with_name(f"{p.stem}_particles.dat").is_file():
-        raise sec.error("deck", f"{p}: its particle file {p.stem}_particles.dat is not beside it; "
-                        "a deck needs both")
+        raise sec.error(
+            "deck",
+            f"{p}: its particle file {p.stem}_particles.dat is not beside it; a deck needs both",
+        )
     p = p.resolve()
     return DeckMeshParams(deck=str(p), content=deck_content_digest(p), tets=tets)
 
@@ -163,8 +194,11 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
     if sec.has("deck"):
         return _read_deck_params(case, sec)
     if not sec.has("geometry"):
-        raise sec.error("geometry", f"missing; give geometry = one of {', '.join(map(repr, GEOMETRIES))} "
-                        "to generate a mesh, or deck = \"<folder>/<deck>.inp\" to import one")
+        raise sec.error(
+            "geometry",
+            f"missing; give geometry = one of {', '.join(map(repr, GEOMETRIES))} "
+            'to generate a mesh, or deck = "<folder>/<deck>.inp" to import one',
+        )
     geometry = sec.get_str("geometry", choices=GEOMETRIES)
     seed = sec.get_int("seed", min=0, max=2**63 - 1)
     if geometry == "prism":
@@ -174,9 +208,12 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0:
                 raise sec.error("size", f"entry {i} must be a positive number in m, got {v!r}")
             if not LENGTH_TYPICAL[0] <= v <= LENGTH_TYPICAL[1]:
-                raise sec.error("size", f"{v:g} m is outside the plausible range "
-                                f"{LENGTH_TYPICAL[0]:g}..{LENGTH_TYPICAL[1]:g} m; case files are "
-                                "SI (m): check the unit scale (mm vs m)")
+                raise sec.error(
+                    "size",
+                    f"{v:g} m is outside the plausible range "
+                    f"{LENGTH_TYPICAL[0]:g}..{LENGTH_TYPICAL[1]:g} m; case files are "
+                    "SI (m): check the unit scale (mm vs m)",
+                )
             lengths.append(float(v))
         dims: tuple[float, ...] = tuple(lengths)
         smallest = min(dims)
@@ -185,8 +222,9 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
         ro = sec.get_float("outer_radius", min_exclusive=0.0, typical=LENGTH_TYPICAL, unit="m")
         t = sec.get_float("thickness", min_exclusive=0.0, typical=LENGTH_TYPICAL, unit="m")
         if ro <= ri:
-            raise sec.error("outer_radius", f"must be larger than inner_radius ({ri:g} m), "
-                            f"got {ro:g} m")
+            raise sec.error(
+                "outer_radius", f"must be larger than inner_radius ({ri:g} m), got {ro:g} m"
+            )
         dims = (ri, ro, t)
         smallest = min(ro - ri, t)
     else:
@@ -199,29 +237,38 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
     d_min = agg.get_float("d_min", min_exclusive=0.0, typical=AGGREGATE_TYPICAL, unit="m")
     d_max = agg.get_float("d_max", min_exclusive=0.0, typical=AGGREGATE_TYPICAL, unit="m")
     if d_min >= d_max:
-        raise agg.error("d_min", f"must be smaller than d_max ({d_max:g} m), got {d_min:g} m; "
-                        "swap them or widen the size range")
+        raise agg.error(
+            "d_min",
+            f"must be smaller than d_max ({d_max:g} m), got {d_min:g} m; "
+            "swap them or widen the size range",
+        )
     n_F = agg.get_float("n_F", 0.5, min_exclusive=0.0, max=2.9)
     delta = agg.get_float("min_distance_factor", 1.1, min=1.0, max=3.0)
     mix = None
     if agg.has("mix"):
         if agg.has("volume_fraction"):
-            raise agg.error("volume_fraction", "give either volume_fraction or [mesh.aggregates.mix], "
-                            "not both")
+            raise agg.error(
+                "volume_fraction", "give either volume_fraction or [mesh.aggregates.mix], not both"
+            )
         m = agg.subsection("mix")
         c = m.get_float("c", min_exclusive=0.0, typical=(50.0, 2000.0), unit="kg/m^3")
         w_c = m.get_float("w_c", min_exclusive=0.0, typical=(0.1, 3.0))
         a_c = m.get_float("a_c", None, min_exclusive=0.0, typical=(0.3, 30.0))
-        rho_c = m.get_float("rho_c", 3150.0, min_exclusive=0.0, typical=(500.0, 10000.0),
-                            unit="kg/m^3")
-        rho_w = m.get_float("rho_w", 1000.0, min_exclusive=0.0, typical=(500.0, 2000.0),
-                            unit="kg/m^3")
+        rho_c = m.get_float(
+            "rho_c", 3150.0, min_exclusive=0.0, typical=(500.0, 10000.0), unit="kg/m^3"
+        )
+        rho_w = m.get_float(
+            "rho_w", 1000.0, min_exclusive=0.0, typical=(500.0, 2000.0), unit="kg/m^3"
+        )
         v_air = m.get_float("v_air", 0.035, min=0.0, max=0.5)
         m.reject_unknown()
         v_a = sieve.aggregate_fraction_from_mix(c, w_c, rho_c, rho_w, v_air)
         if v_a <= 0.0:
-            raise m.error("c", f"the mix leaves no room for aggregate (v_a = 1 - c/rho_c - "
-                          f"w/rho_w - v_air = {v_a:.3f}); lower c or w_c")
+            raise m.error(
+                "c",
+                f"the mix leaves no room for aggregate (v_a = 1 - c/rho_c - "
+                f"w/rho_w - v_air = {v_a:.3f}); lower c or w_c",
+            )
         mix = {"c": c, "w_c": w_c, "a_c": a_c, "rho_c": rho_c, "rho_w": rho_w, "v_air": v_air}
         if a_c is not None:
             mix["concrete_density"] = c * (1.0 + w_c + a_c)
@@ -231,26 +278,48 @@ def read_mesh_params(case: Case) -> MeshParams | DeckMeshParams:
         frac_key, frac_sec = "volume_fraction", agg
     v_a0 = sieve.simulated_fraction(v_a, d_min, d_max, n_F)
     if delta**3 * v_a0 > MAX_PACKABLE_FRACTION:
-        raise frac_sec.error(frac_key, f"asks for a simulated aggregate volume fraction "
-                             f"(d >= d_min) of {v_a0:.3f}, i.e. {delta**3 * v_a0:.3f} with the "
-                             f"min_distance_factor {delta:g}, beyond what can be packed "
-                             f"(< {MAX_PACKABLE_FRACTION}); lower it or raise d_min")
+        raise frac_sec.error(
+            frac_key,
+            f"asks for a simulated aggregate volume fraction "
+            f"(d >= d_min) of {v_a0:.3f}, i.e. {delta**3 * v_a0:.3f} with the "
+            f"min_distance_factor {delta:g}, beyond what can be packed "
+            f"(< {MAX_PACKABLE_FRACTION}); lower it or raise d_min",
+        )
     agg.reject_unknown()
 
-    offset = sec.get_float("surface_offset", 0.5 * d_min, min=0.0, typical=AGGREGATE_TYPICAL,
-                           unit="m")
-    spacing = sec.get_float("boundary_spacing", 2.0 * d_min, min_exclusive=0.0,
-                            typical=AGGREGATE_TYPICAL, unit="m")
+    offset = sec.get_float(
+        "surface_offset", 0.5 * d_min, min=0.0, typical=AGGREGATE_TYPICAL, unit="m"
+    )
+    spacing = sec.get_float(
+        "boundary_spacing", 2.0 * d_min, min_exclusive=0.0, typical=AGGREGATE_TYPICAL, unit="m"
+    )
     if spacing < 0.25 * d_min:
-        raise sec.error("boundary_spacing", f"{spacing:g} m is far below d_min ({d_min:g} m): "
-                        "surface nodes would crowd the smallest aggregates; use >= 0.25 d_min")
+        raise sec.error(
+            "boundary_spacing",
+            f"{spacing:g} m is far below d_min ({d_min:g} m): "
+            "surface nodes would crowd the smallest aggregates; use >= 0.25 d_min",
+        )
     sec.reject_unknown()
     if d_max * delta + 2.0 * offset >= smallest:
-        raise agg.error("d_max", f"{d_max:g} m (with the surface offset {offset:g} m) does not "
-                        f"fit in the specimen's smallest dimension {smallest:g} m")
-    params = MeshParams(geometry=geometry, seed=seed, dims=dims, d_min=d_min, d_max=d_max, n_F=n_F,
-                      volume_fraction=v_a, simulated_fraction=v_a0, min_distance_factor=delta,
-                      surface_offset=offset, boundary_spacing=spacing, mix=mix)
+        raise agg.error(
+            "d_max",
+            f"{d_max:g} m (with the surface offset {offset:g} m) does not "
+            f"fit in the specimen's smallest dimension {smallest:g} m",
+        )
+    params = MeshParams(
+        geometry=geometry,
+        seed=seed,
+        dims=dims,
+        d_min=d_min,
+        d_max=d_max,
+        n_F=n_F,
+        volume_fraction=v_a,
+        simulated_fraction=v_a0,
+        min_distance_factor=delta,
+        surface_offset=offset,
+        boundary_spacing=spacing,
+        mix=mix,
+    )
     _check_memory(sec, params)
     return params
 
@@ -260,8 +329,11 @@ def estimated_nodes(params: MeshParams) -> float:
     the mean particle volume) plus boundary nodes (the bounding box's surface over
     ``boundary_spacing^2``): 209, 1173, 7992 for the 223, 1183, 7915 nodes measured."""
     domain = params.domain
-    n_agg = params.simulated_fraction * domain.volume / sieve.mean_particle_volume(
-        params.d_min, params.d_max, params.n_F)
+    n_agg = (
+        params.simulated_fraction
+        * domain.volume
+        / sieve.mean_particle_volume(params.d_min, params.d_max, params.n_F)
+    )
     lo, hi = domain.bbox
     a, b, c = (float(x) for x in hi - lo)
     return n_agg + 2.0 * (a * b + b * c + a * c) / params.boundary_spacing**2
@@ -282,9 +354,12 @@ def _check_memory(sec, params: MeshParams) -> None:
     have = machine_memory()
     if have and need > have:
         key = "size" if params.geometry == "prism" else "thickness"
-        raise sec.error(key, f"this mesh would have about {nodes:.3g} nodes and need about "
-                        f"{need / 1e9:.3g} GB of memory; the machine has {have / 1e9:.3g} GB: "
-                        "shrink the specimen (lengths are in m) or raise [mesh.aggregates] d_min")
+        raise sec.error(
+            key,
+            f"this mesh would have about {nodes:.3g} nodes and need about "
+            f"{need / 1e9:.3g} GB of memory; the machine has {have / 1e9:.3g} GB: "
+            "shrink the specimen (lengths are in m) or raise [mesh.aggregates] d_min",
+        )
 
 
 def validate_case(case: Case) -> MeshParams | DeckMeshParams:
@@ -298,5 +373,12 @@ def _read_section(case: Case, sections) -> MeshParams | DeckMeshParams:
 
 register_section("mesh", _read_section, "docs/case-mesh.md")
 
-__all__ = ["MeshParams", "DeckMeshParams", "read_mesh_params", "validate_case", "decks_dir",
-           "CaseError", "GEOMETRIES"]
+__all__ = [
+    "MeshParams",
+    "DeckMeshParams",
+    "read_mesh_params",
+    "validate_case",
+    "decks_dir",
+    "CaseError",
+    "GEOMETRIES",
+]

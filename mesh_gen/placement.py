@@ -85,8 +85,9 @@ def _place(diameter, kind, params, lo, hi, offset, delta, seed, max_tries, out):
     return n
 
 
-def place_particles(diameter: np.ndarray, domain, offset: float, delta: float, seed: int,
-                    max_tries: int = 200_000) -> tuple[np.ndarray, int]:
+def place_particles(
+    diameter: np.ndarray, domain, offset: float, delta: float, seed: int, max_tries: int = 200_000
+) -> tuple[np.ndarray, int]:
     """Centres [m] for ``diameter`` (sorted largest first) inside ``domain``.
 
     Returns ``(coords, n_placed)``; ``n_placed < len(diameter)`` means particle
@@ -100,7 +101,16 @@ def place_particles(diameter: np.ndarray, domain, offset: float, delta: float, s
         raise ValueError(f"minimum-distance factor must be >= 1, got {delta}")
     lo, hi = domain.bbox
     out = np.zeros((diameter.size, 3))
-    n = _place(diameter, int(domain.kind), domain.params, np.asarray(lo, float),
-               np.asarray(hi, float), float(offset), float(delta), int(seed) % (2**32),
-               int(max_tries), out)
+    n = _place(
+        diameter,
+        int(domain.kind),
+        domain.params,
+        np.asarray(lo, float),
+        np.asarray(hi, float),
+        float(offset),
+        float(delta),
+        int(seed) % (2**32),
+        int(max_tries),
+        out,
+    )
     return out, int(n)

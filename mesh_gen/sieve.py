@@ -43,8 +43,9 @@ def inverse_number_cdf(p, d_0: float, d_a: float, n_F: float):
     return d_0 * (1.0 - np.asarray(p) * (1.0 - (d_0 / d_a) ** q)) ** (-1.0 / q)
 
 
-def aggregate_fraction_from_mix(c: float, w_c: float, rho_c: float, rho_w: float,
-                                v_air: float) -> float:
+def aggregate_fraction_from_mix(
+    c: float, w_c: float, rho_c: float, rho_w: float, v_air: float
+) -> float:
     """Aggregate volume fraction ``v_a = 1 - c/rho_c - w/rho_w - v_air`` [-].
 
     Parameters: cement content ``c`` [kg/m^3], water-cement ratio ``w_c`` [-],
@@ -62,13 +63,15 @@ def mean_particle_volume(d_0: float, d_a: float, n_F: float) -> float:
     """Mean volume pi/6 E[d^3] of a particle of the number distribution [m^3]."""
     q = 3.0 - n_F
     k = q * d_0**q / (1.0 - (d_0 / d_a) ** q)
-    mean_d3 = k * (d_a ** (3.0 - q) - d_0 ** (3.0 - q)) / (3.0 - q) if q != 3.0 else \
-        k * np.log(d_a / d_0)
+    mean_d3 = (
+        k * (d_a ** (3.0 - q) - d_0 ** (3.0 - q)) / (3.0 - q) if q != 3.0 else k * np.log(d_a / d_0)
+    )
     return float(np.pi / 6.0 * mean_d3)
 
 
-def sample_diameters(rng: np.random.Generator, volume: float, d_0: float, d_a: float,
-                     n_F: float) -> np.ndarray:
+def sample_diameters(
+    rng: np.random.Generator, volume: float, d_0: float, d_a: float, n_F: float
+) -> np.ndarray:
     """Draw diameters [m] until their total volume would exceed ``volume`` [m^3].
 
     Sizes follow the number distribution by inverse CDF; the draw that would

@@ -135,7 +135,9 @@ def _least_squares_point(points: np.ndarray, targets: np.ndarray) -> np.ndarray:
     return origin + np.linalg.solve(m, rhs[..., None])[..., 0]
 
 
-def _clamp_toward(p: np.ndarray, lam: np.ndarray, centroid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _clamp_toward(
+    p: np.ndarray, lam: np.ndarray, centroid: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Blend ``p`` toward ``centroid`` so that every barycentric coordinate >= margin.
 
     ``lam`` are the barycentric coordinates of ``p`` (n, k); those of the centroid are
@@ -190,8 +192,10 @@ def _second_moment_tets(y: np.ndarray, vol: np.ndarray) -> np.ndarray:
     Closed form ``V/20 (sum_k y_k y_k^T + (sum_k y_k)(sum_k y_k)^T)``.
     """
     s = y.sum(axis=1)
-    return vol[:, None, None] / 20.0 * (
-        np.einsum("nki,nkj->nij", y, y) + s[:, :, None] * s[:, None, :]
+    return (
+        vol[:, None, None]
+        / 20.0
+        * (np.einsum("nki,nkj->nij", y, y) + s[:, :, None] * s[:, None, :])
     )
 
 
@@ -317,6 +321,7 @@ class _FaceTable:
 
 def _edge_point_fn(coords, radius):
     """Edge points computed in global id order, so that both tets of an edge agree bitwise."""
+
     def global_edge_points(ia, ib):
         lo = np.minimum(ia, ib)
         hi = np.maximum(ia, ib)
@@ -339,8 +344,9 @@ def _unique_faces(coords, tet_nodes, global_edge_points) -> tuple[_FaceTable, in
     n_nodes = coords.shape[0]
     all_faces = np.sort(tet_nodes[:, FACES], axis=2).reshape(-1, 3)  # (4 nt, 3)
     key = (all_faces[:, 0] * n_nodes + all_faces[:, 1]) * n_nodes + all_faces[:, 2]
-    _, first, inverse, counts = np.unique(key, return_index=True, return_inverse=True,
-                                          return_counts=True)
+    _, first, inverse, counts = np.unique(
+        key, return_index=True, return_inverse=True, return_counts=True
+    )
     if np.any(counts > 2):
         raise ValueError("non-manifold tetrahedralization: a face is shared by more than 2 tets")
     uf = all_faces[first]  # (nf, 3) sorted node ids
@@ -349,15 +355,27 @@ def _unique_faces(coords, tet_nodes, global_edge_points) -> tuple[_FaceTable, in
     e_bc = global_edge_points(uf[:, 1], uf[:, 2])
     e_ac = global_edge_points(uf[:, 0], uf[:, 2])
     e_ab = global_edge_points(uf[:, 0], uf[:, 1])
-    face_pt = _least_squares_point(np.stack([fa, fb, fc], axis=1),
-                                   np.stack([e_bc, e_ac, e_ab], axis=1))
+    face_pt = _least_squares_point(
+        np.stack([fa, fb, fc], axis=1), np.stack([e_bc, e_ac, e_ab], axis=1)
+    )
     face_centroid = (fa + fb + fc) / 3.0
-    face_pt, clamped_f = _clamp_toward(face_pt, _face_barycentric(face_pt, fa, fb, fc),
-                                       face_centroid)
+    face_pt, clamped_f = _clamp_toward(
+        face_pt, _face_barycentric(face_pt, fa, fb, fc), face_centroid
+    )
     normal, twice_a0 = _unit(np.cross(fb - fa, fc - fa))
-    return _FaceTable(nodes=uf, first=first, inverse=inverse, counts=counts, a=fa, b=fb, c=fc,
-                      point=face_pt, centroid=face_centroid, normal=normal,
-                      area=0.5 * twice_a0), int(clamped_f.sum())
+    return _FaceTable(
+        nodes=uf,
+        first=first,
+        inverse=inverse,
+        counts=counts,
+        a=fa,
+        b=fb,
+        c=fc,
+        point=face_pt,
+        centroid=face_centroid,
+        normal=normal,
+        area=0.5 * twice_a0,
+    ), int(clamped_f.sum())
 
 
 def _tet_points(x, fp_tet) -> tuple[np.ndarray, int]:
@@ -435,8 +453,10 @@ def _cells(coords, diameter, facets: Facets) -> Particles:
 
 def _occurrences(n_tets: int) -> tuple[np.ndarray, np.ndarray]:
     """(tet, local face k) of each of the 4 n_tets face occurrences."""
-    return (np.repeat(np.arange(n_tets, dtype=INDEX), 4),
-            np.tile(np.arange(4, dtype=INDEX), n_tets))
+    return (
+        np.repeat(np.arange(n_tets, dtype=INDEX), 4),
+        np.tile(np.arange(4, dtype=INDEX), n_tets),
+    )
 
 
 def _boundary_faces(coords, tet_nodes, faces: _FaceTable) -> BoundaryFaces:
@@ -450,12 +470,18 @@ def _boundary_faces(coords, tet_nodes, faces: _FaceTable) -> BoundaryFaces:
     opposite = coords[tet_nodes[b_tet, b_k]]
     flip = np.einsum("ni,ni->n", b_normal, faces.a[bnd] - opposite) < 0.0
     b_normal[flip] *= -1.0
-    return BoundaryFaces(nodes=faces.nodes[bnd], tet=b_tet, area=faces.area[bnd],
-                         normal=b_normal, centroid=faces.centroid[bnd])
+    return BoundaryFaces(
+        nodes=faces.nodes[bnd],
+        tet=b_tet,
+        area=faces.area[bnd],
+        normal=b_normal,
+        centroid=faces.centroid[bnd],
+    )
 
 
-def _flow_lattice(n_nodes, tet_nodes, tet_pt, facets: Facets, faces: _FaceTable,
-                  bfaces: BoundaryFaces) -> FlowLattice:
+def _flow_lattice(
+    n_nodes, tet_nodes, tet_pt, facets: Facets, faces: _FaceTable, bfaces: BoundaryFaces
+) -> FlowLattice:
     """The dual flow lattice: one element per interior face (tet point to tet point)
     and one boundary-layer element per boundary face (tet point to its face)."""
     n_tets = tet_nodes.shape[0]
@@ -508,8 +534,9 @@ def _flow_lattice(n_nodes, tet_nodes, tet_pt, facets: Facets, faces: _FaceTable,
     fb1, lfb1 = side_facets(b_tet, b_k, bnd)
 
     n_in = inner.size
-    nodes_el = np.concatenate([np.stack([t1, t2], axis=1),
-                               np.stack([b_tet, n_tets + np.arange(nb, dtype=INDEX)], axis=1)])
+    nodes_el = np.concatenate(
+        [np.stack([t1, t2], axis=1), np.stack([b_tet, n_tets + np.arange(nb, dtype=INDEX)], axis=1)]
+    )
     facets_el = np.full((n_in + nb, 2, 3), -1, dtype=INDEX)
     facets_el[:n_in, 0], facets_el[:n_in, 1], facets_el[n_in:, 0] = f1, f2, fb1
     flen = np.zeros((n_in + nb, 2, 3))
@@ -519,17 +546,21 @@ def _flow_lattice(n_nodes, tet_nodes, tet_pt, facets: Facets, faces: _FaceTable,
     return FlowLattice(
         node_coords=np.concatenate([tet_pt, b_node]),
         nodes=nodes_el,
-        boundary_face=np.concatenate([np.full(n_in, -1, dtype=INDEX),
-                                      np.arange(nb, dtype=INDEX)]),
+        boundary_face=np.concatenate([np.full(n_in, -1, dtype=INDEX), np.arange(nb, dtype=INDEX)]),
         face_area=np.concatenate([a0, b_area]),
         face_normal=np.concatenate([fnrm, b_normal]),
         direction=np.concatenate([e_dir, b_normal]),
         length=np.concatenate([length, hb_abs]),
         area=np.concatenate([area_proj, b_area]),
-        half_length=np.concatenate([np.stack([l1, l2], axis=1),
-                                    np.stack([hb_abs, np.zeros(nb)], axis=1)]),
-        volume=np.concatenate([np.stack([area_proj * l1 / 3.0, area_proj * l2 / 3.0], axis=1),
-                               np.stack([b_area * hb_abs / 3.0, np.zeros(nb)], axis=1)]),
+        half_length=np.concatenate(
+            [np.stack([l1, l2], axis=1), np.stack([hb_abs, np.zeros(nb)], axis=1)]
+        ),
+        volume=np.concatenate(
+            [
+                np.stack([area_proj * l1 / 3.0, area_proj * l2 / 3.0], axis=1),
+                np.stack([b_area * hb_abs / 3.0, np.zeros(nb)], axis=1),
+            ]
+        ),
         facets=facets_el,
         facet_length=flen,
     )
@@ -565,11 +596,18 @@ def _build(coords, diameter, tet_nodes, node_sets, meta) -> Mesh:
     tets = Tets(nodes=tet_nodes, volume=signed_tet_volume(x), tet_point=tet_pt)
     bfaces = _boundary_faces(coords, tet_nodes, faces)
     flow = _flow_lattice(coords.shape[0], tet_nodes, tet_pt, facets, faces, bfaces)
-    face_sets, meta["unassigned_boundary_faces"] = _face_sets(coords.shape[0], node_sets,
-                                                              bfaces)
-    mesh = Mesh(particles=particles, tets=tets, facets=facets, boundary_faces=bfaces, flow=flow,
-                node_sets=node_sets, face_sets=face_sets, metadata=meta,
-                fingerprint=fingerprint_arrays(coords, diameter, tet_nodes))
+    face_sets, meta["unassigned_boundary_faces"] = _face_sets(coords.shape[0], node_sets, bfaces)
+    mesh = Mesh(
+        particles=particles,
+        tets=tets,
+        facets=facets,
+        boundary_faces=bfaces,
+        flow=flow,
+        node_sets=node_sets,
+        face_sets=face_sets,
+        metadata=meta,
+        fingerprint=fingerprint_arrays(coords, diameter, tet_nodes),
+    )
     check_finite(mesh)
     return mesh
 
@@ -580,8 +618,11 @@ def check_finite(mesh: Mesh) -> None:
         for name, arr in vars(part).items():
             if isinstance(arr, np.ndarray) and arr.dtype == REAL and not np.all(np.isfinite(arr)):
                 raise ValueError(f"mesh {type(part).__name__}.{name} has non-finite values")
-    for label, arr in (("tet volume", mesh.tets.volume), ("cell volume", mesh.particles.cell_volume),
-                       ("flow element length", mesh.flow.length)):
+    for label, arr in (
+        ("tet volume", mesh.tets.volume),
+        ("cell volume", mesh.particles.cell_volume),
+        ("flow element length", mesh.flow.length),
+    ):
         if arr.size and arr.min() <= 0.0:
             raise ValueError(f"non-positive {label} ({arr.min():g})")
 
@@ -590,8 +631,13 @@ def check_finite(mesh: Mesh) -> None:
 SLIVER_FRACTION = 1e-2
 
 
-def peel_surface_slivers(coords: np.ndarray, tets: np.ndarray, node_sets: dict,
-                         fraction: float = SLIVER_FRACTION, max_rounds: int = 20) -> np.ndarray:
+def peel_surface_slivers(
+    coords: np.ndarray,
+    tets: np.ndarray,
+    node_sets: dict,
+    fraction: float = SLIVER_FRACTION,
+    max_rounds: int = 20,
+) -> np.ndarray:
     """Remove thin tets that lie on a curved surface.
 
     Delaunay joins four nodes of a curved wall (e.g. the outer cylinder) into a thin

@@ -63,8 +63,13 @@ class Item:
 
     def element(self) -> ET.Element:
         kind = "Int" if np.issubdtype(self.dtype, np.integer) else "Float"
-        e = ET.Element("DataItem", Dimensions=" ".join(map(str, self.shape)), NumberType=kind,
-                       Precision=str(self.dtype.itemsize), Format="HDF")
+        e = ET.Element(
+            "DataItem",
+            Dimensions=" ".join(map(str, self.shape)),
+            NumberType=kind,
+            Precision=str(self.dtype.itemsize),
+            Format="HDF",
+        )
         e.text = f"{self.file}:{self.path}"
         return e
 
@@ -96,8 +101,9 @@ class Grid:
         g = ET.Element("Grid", Name=self.name, GridType="Uniform")
         if self.time is not None:
             ET.SubElement(g, "Time", Value=f"{self.time:.17g}")
-        topo = ET.SubElement(g, "Topology", TopologyType=self.topology,
-                             NumberOfElements=str(self.n_elements))
+        topo = ET.SubElement(
+            g, "Topology", TopologyType=self.topology, NumberOfElements=str(self.n_elements)
+        )
         if self.nodes_per_element is not None:
             topo.set("NodesPerElement", str(self.nodes_per_element))
         if self.connectivity is not None:
@@ -128,8 +134,11 @@ def _xml(e: ET.Element, level: int) -> str:
 def _replace(path: Path, body: str) -> Path:
     """Write the document around ``body`` (the Domain's content) to ``path``, atomically."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text('<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n' + body
-                   + "  </Domain>\n</Xdmf>\n")
+    tmp.write_text(
+        '<?xml version="1.0" ?>\n<Xdmf Version="3.0">\n  <Domain>\n'
+        + body
+        + "  </Domain>\n</Xdmf>\n"
+    )
     tmp.replace(path)
     return path
 
@@ -180,8 +189,10 @@ class TimeSeries:
     def rebuild(self, times) -> None:
         """Views and ``.xdmf`` for frames 0..len(times)-1 (the results file has them)."""
         with h5py.File(self.vis, "w") as h5:
-            h5.attrs["about"] = (f"virtual views of {self.results}, frame by frame, for "
-                                 f"{self.path.name}, and the vertex ids of point clouds")
+            h5.attrs["about"] = (
+                f"virtual views of {self.results}, frame by frame, for "
+                f"{self.path.name}, and the vertex ids of point clouds"
+            )
             for s in self.series:
                 if s.topology == "Polyvertex" and s.connectivity is None:
                     # the Xdmf3 readers make no cells of a Polyvertex without one
@@ -225,14 +236,29 @@ class TimeSeries:
             points = Item(h5, s.points, (s.n_points, 3), f8)
             done = self._text.setdefault(s.name, [])
             for i in range(len(done), len(self.times)):
-                grid = Grid(f"{s.frame_name}{i}", s.topology, s.n_elements, points, conn,
-                            s.nodes_per_element, time=self.times[i],
-                            fields=tuple(Field(name, Item(vis, f"{ds}/{i}", shape, f8), center,
-                                               source=f"{h5}:{ds}[{i}]")
-                                         for name, ds, shape, center in s.fields))
+                grid = Grid(
+                    f"{s.frame_name}{i}",
+                    s.topology,
+                    s.n_elements,
+                    points,
+                    conn,
+                    s.nodes_per_element,
+                    time=self.times[i],
+                    fields=tuple(
+                        Field(
+                            name,
+                            Item(vis, f"{ds}/{i}", shape, f8),
+                            center,
+                            source=f"{h5}:{ds}[{i}]",
+                        )
+                        for name, ds, shape, center in s.fields
+                    ),
+                )
                 done.append(_xml(grid.element(), 3))
-            body.append(f'    <Grid Name={quoteattr(s.name)} GridType="Collection" '
-                        'CollectionType="Temporal">\n' + "".join(done) + "    </Grid>\n")
+            body.append(
+                f'    <Grid Name={quoteattr(s.name)} GridType="Collection" '
+                'CollectionType="Temporal">\n' + "".join(done) + "    </Grid>\n"
+            )
         _replace(self.path, "".join(body))
 
 
@@ -284,22 +310,69 @@ def write_xdmf(mesh: Mesh, path: str | Path) -> Path:
 
     nodes = item("particles/coords")
     grids = [
-        Grid("particles", "Polyvertex", p.n, nodes, item("particles/ids"), 1,
-             fields("Node", ("diameter", "particles/diameter"),
-                    ("cell_volume", "particles/cell_volume"),
-                    ("boundary_node", "particles/boundary_node"))),
-        Grid("tets", "Tetrahedron", t.n, nodes, item("tets/nodes"),
-             fields=fields("Cell", ("volume", "tets/volume"))),
-        Grid("facets", "Triangle", f.n, item("facets/points"), item("facets/triangles"),
-             fields=fields("Cell", ("area", "facets/area"),
-                           ("projected_area", "facets/projected_area"), ("tet", "facets/tet"),
-                           ("n", "facets/normal"))),
-        Grid("boundary_faces", "Triangle", b.n, nodes, item("boundary_faces/nodes"),
-             fields=fields("Cell", ("set_id", "boundary_faces/set_id"),
-                           ("normal", "boundary_faces/normal"))),
-        Grid("flow", "Polyline", fl.n_elements, item("flow/coords"), item("flow/lines"), 2,
-             fields("Cell", ("area", "flow/area"), ("length", "flow/length"),
-                    ("boundary_face", "flow/boundary_face"))),
+        Grid(
+            "particles",
+            "Polyvertex",
+            p.n,
+            nodes,
+            item("particles/ids"),
+            1,
+            fields(
+                "Node",
+                ("diameter", "particles/diameter"),
+                ("cell_volume", "particles/cell_volume"),
+                ("boundary_node", "particles/boundary_node"),
+            ),
+        ),
+        Grid(
+            "tets",
+            "Tetrahedron",
+            t.n,
+            nodes,
+            item("tets/nodes"),
+            fields=fields("Cell", ("volume", "tets/volume")),
+        ),
+        Grid(
+            "facets",
+            "Triangle",
+            f.n,
+            item("facets/points"),
+            item("facets/triangles"),
+            fields=fields(
+                "Cell",
+                ("area", "facets/area"),
+                ("projected_area", "facets/projected_area"),
+                ("tet", "facets/tet"),
+                ("n", "facets/normal"),
+            ),
+        ),
+        Grid(
+            "boundary_faces",
+            "Triangle",
+            b.n,
+            nodes,
+            item("boundary_faces/nodes"),
+            fields=fields(
+                "Cell", ("set_id", "boundary_faces/set_id"), ("normal", "boundary_faces/normal")
+            ),
+        ),
+        Grid(
+            "flow",
+            "Polyline",
+            fl.n_elements,
+            item("flow/coords"),
+            item("flow/lines"),
+            2,
+            fields(
+                "Cell",
+                ("area", "flow/area"),
+                ("length", "flow/length"),
+                ("boundary_face", "flow/boundary_face"),
+            ),
+        ),
     ]
-    return write_file(path, [collection("mesh", grids, "Spatial")],
-                      comment=f"boundary_faces set_id: {', '.join(names)} (in this order)")
+    return write_file(
+        path,
+        [collection("mesh", grids, "Spatial")],
+        comment=f"boundary_faces set_id: {', '.join(names)} (in this order)",
+    )

@@ -28,7 +28,25 @@ from .history import History
 from .sweep import Sweep, Variant, read_sweep
 
 __all__ = [
-    "Case", "CaseConfig", "CaseError", "History", "INT_LIMIT", "MAGNITUDE_LIMIT", "MODES",
-    "ORDER", "Section", "UNRANGED_LIMIT", "as_config", "biot_of", "from_text", "load", "read_config",
-    "register_section", "registered", "require", "Sweep", "Variant", "read_sweep",
+    "Case",
+    "CaseConfig",
+    "CaseError",
+    "History",
+    "INT_LIMIT",
+    "MAGNITUDE_LIMIT",
+    "MODES",
+    "ORDER",
+    "Section",
+    "UNRANGED_LIMIT",
+    "as_config",
+    "biot_of",
+    "from_text",
+    "load",
+    "read_config",
+    "register_section",
+    "registered",
+    "require",
+    "Sweep",
+    "Variant",
+    "read_sweep",
 ]

@@ -56,10 +56,15 @@ def register_section(name: str, read: Reader, doc: str = "") -> None:
     Called once at import by the owning package; registering another function for
     the same name is an error (two owners of one section)."""
     old = _READERS.get(name)
-    if old is not None and old.read is not read and \
-            (old.read.__module__, old.read.__qualname__) != (read.__module__, read.__qualname__):
-        raise RuntimeError(f"[{name}] already has a reader ({old.read.__module__}."
-                           f"{old.read.__qualname__}); one section, one owner")
+    if (
+        old is not None
+        and old.read is not read
+        and (old.read.__module__, old.read.__qualname__) != (read.__module__, read.__qualname__)
+    ):
+        raise RuntimeError(
+            f"[{name}] already has a reader ({old.read.__module__}."
+            f"{old.read.__qualname__}); one section, one owner"
+        )
     _READERS[name] = SectionReader(name, read, doc)
 
 
@@ -111,10 +116,16 @@ def read_common(case: Case) -> dict:
     sec = case.section("case", required=False)
     name = sec.get_str("name", Path(case.path).stem if case.path != "<string>" else "case")
     # the default results folder is results/<name>: one plain folder name, never a path
-    if name in ("", ".", "..") or any(c in name for c in "/\\") or \
-            any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise sec.error("name", f"must be a plain folder name (no '/', '..', control "
-                        f"characters), got {name!r}; use --out for another place")
+    if (
+        name in ("", ".", "..")
+        or any(c in name for c in "/\\")
+        or any(ord(c) < 32 or ord(c) == 127 for c in name)
+    ):
+        raise sec.error(
+            "name",
+            f"must be a plain folder name (no '/', '..', control "
+            f"characters), got {name!r}; use --out for another place",
+        )
     description = sec.get_str("description", "")
     mode = sec.get_str("mode", "two-way", choices=MODES)
     sec.reject_unknown()
@@ -129,8 +140,10 @@ def biot_of(case: Case, required_by: str = "") -> float | None:
     sec = case.section("biot", required=False)
     b = sec.get_float("b", None, min=0.0, max=1.0)
     if b is None and required_by:
-        raise CaseError(f"{case.path}: [biot] b: missing; {required_by} needs the Biot "
-                        "coefficient: add [biot] b = ... (one value, shared by both solvers)")
+        raise CaseError(
+            f"{case.path}: [biot] b: missing; {required_by} needs the Biot "
+            "coefficient: add [biot] b = ... (one value, shared by both solvers)"
+        )
     return b
 
 
@@ -151,16 +164,22 @@ def read_config(case: Case, sections: tuple[str, ...] | None = None) -> CaseConf
     for name in order:
         reader = _READERS.get(name)
         if reader is None:
-            raise CaseError(f"{case.path}: [{name}]: no reader registered for this section "
-                            f"(registered: {', '.join(_READERS) or 'none'}); import the "
-                            "package that owns it before reading the case")
+            raise CaseError(
+                f"{case.path}: [{name}]: no reader registered for this section "
+                f"(registered: {', '.join(_READERS) or 'none'}); import the "
+                "package that owns it before reading the case"
+            )
         done[name] = reader.read(case, MappingProxyType(done))
     extra = {k: v for k, v in done.items() if k not in ORDER and k not in common}
     from . import writer
 
-    return CaseConfig(path=case.path, text=case.text or writer.dumps(case.data),
-                      **common, **{k: done.get(k) for k in ORDER},
-                      extra=MappingProxyType(extra))
+    return CaseConfig(
+        path=case.path,
+        text=case.text or writer.dumps(case.data),
+        **common,
+        **{k: done.get(k) for k in ORDER},
+        extra=MappingProxyType(extra),
+    )
 
 
 def load(path: str | Path, sections: tuple[str, ...] | None = None) -> CaseConfig:
@@ -168,8 +187,9 @@ def load(path: str | Path, sections: tuple[str, ...] | None = None) -> CaseConfi
     return read_config(Case.load(path), sections)
 
 
-def from_text(text: str, path: str = "<string>",
-              sections: tuple[str, ...] | None = None) -> CaseConfig:
+def from_text(
+    text: str, path: str = "<string>", sections: tuple[str, ...] | None = None
+) -> CaseConfig:
     """Parse and read a case given as TOML text (see :func:`read_config`)."""
     return read_config(Case.from_text(text, path), sections)
 
@@ -187,6 +207,8 @@ def require(cfg: CaseConfig, name: str, who: str) -> Any:
     """``cfg``'s section ``name``, or a CaseError saying ``who`` needs it."""
     sec = cfg.section(name)
     if sec is None:
-        raise CaseError(f"{cfg.path}: missing section [{name}]; {who} needs it: add it "
-                        "(see docs/case-format.md)")
+        raise CaseError(
+            f"{cfg.path}: missing section [{name}]; {who} needs it: add it "
+            "(see docs/case-format.md)"
+        )
     return sec

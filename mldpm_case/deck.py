@@ -19,17 +19,37 @@ from .document import Case
 from .writer import dumps_commented
 
 #: the ``[mech.material]`` keys a deck's LDPM parameter block fills
-MECH_MATERIAL_KEYS = ("rho_s", "E0", "alpha", "sigma_t", "l_t", "r_st", "n_t", "sigma_c0",
-                      "H_c0", "H_c1", "kappa_c0", "kappa_c1", "kappa_c2", "mu_0", "mu_inf",
-                      "sigma_N0", "r_s", "k_t", "k_d", "beta")
+MECH_MATERIAL_KEYS = (
+    "rho_s",
+    "E0",
+    "alpha",
+    "sigma_t",
+    "l_t",
+    "r_st",
+    "n_t",
+    "sigma_c0",
+    "H_c0",
+    "H_c1",
+    "kappa_c0",
+    "kappa_c1",
+    "kappa_c2",
+    "mu_0",
+    "mu_inf",
+    "sigma_N0",
+    "r_s",
+    "k_t",
+    "k_d",
+    "beta",
+)
 
 _COMPONENTS = ("ux", "uy", "uz", "rx", "ry", "rz")
 
 
 def _sync(deck) -> tuple[dict, list[str]]:
     """``[coupling]`` t_sim, k_time and the sync points from the deck, and notes."""
-    k_time = float(deck.material.get("k_time") or (deck.flow.properties["k_time"]
-                                                    if deck.flow else 1.0))
+    k_time = float(
+        deck.material.get("k_time") or (deck.flow.properties["k_time"] if deck.flow else 1.0)
+    )
     out: dict = {"t_sim": deck.t_sim, "k_time": k_time}
     notes: list[str] = []
     t = deck.exchange_times
@@ -43,16 +63,22 @@ def _sync(deck) -> tuple[dict, list[str]]:
         # equally spaced interior points of [0, span] (the decks write ~7 digits)
         span = float(f"{t_m[-1] + (t_m[-1] - t_m[0]) / (n - 1):.7g}")
         if deck.t_sim is None:
-            notes.append(f"the deck has no *Dynamic, Explicit step: t_sim = {span:g} s from the "
-                         "exchange file")
+            notes.append(
+                f"the deck has no *Dynamic, Explicit step: t_sim = {span:g} s from the "
+                "exchange file"
+            )
         elif not math.isclose(span, deck.t_sim, rel_tol=1e-6):
-            notes.append(f"the exchange file spans {span:g} s (mech time; {span * k_time:g} s "
-                         f"of flow time), the *Dynamic, Explicit period is {deck.t_sim:g} s: "
-                         "t_sim follows the exchange file")
+            notes.append(
+                f"the exchange file spans {span:g} s (mech time; {span * k_time:g} s "
+                f"of flow time), the *Dynamic, Explicit period is {deck.t_sim:g} s: "
+                "t_sim follows the exchange file"
+            )
         out["t_sim"] = float(span)
         out["n_sync"] = n + 1
-        notes.append(f"{n} exchanges at equal steps of {h:.6g} s (mech time) = the deck's "
-                     f"{n} exchange times / k_time")
+        notes.append(
+            f"{n} exchanges at equal steps of {h:.6g} s (mech time) = the deck's "
+            f"{n} exchange times / k_time"
+        )
     else:
         if deck.t_sim is None:
             out["t_sim"] = float(t_m[-1])
@@ -67,8 +93,14 @@ def _bcs(deck) -> list[dict]:
     by_set: dict[str, list[int]] = {}
     for name, a, _e in deck.fixed_dofs:
         by_set.setdefault(name, []).append(a)
-    return [{"set": name, "components": [_COMPONENTS[d - 1] for d in sorted(set(dofs))],
-             "kind": "fixed"} for name, dofs in by_set.items()]
+    return [
+        {
+            "set": name,
+            "components": [_COMPONENTS[d - 1] for d in sorted(set(dofs))],
+            "kind": "fixed",
+        }
+        for name, dofs in by_set.items()
+    ]
 
 
 def case_dict(deck, mesh_path: str | None = None, decks_folder: Path | None = None) -> dict:
@@ -92,29 +124,43 @@ def case_dict(deck, mesh_path: str | None = None, decks_folder: Path | None = No
     two_way = deck.flow is not None
     mat = {k: float(deck.material[k]) for k in MECH_MATERIAL_KEYS if k in deck.material}
     mat["elastic_only"] = bool(deck.material.get("elastic_only", 0.0))
-    others = {k: v for k, v in deck.material.items()
-              if k not in mat and k not in ("k_time", "b")}
+    others = {k: v for k, v in deck.material.items() if k not in mat and k not in ("k_time", "b")}
     mat["#"] = ["from the deck's *PARAMETER block, SI units"] + [
-        f"deck value without a key here: {k} = {v:g}" for k, v in others.items()]
+        f"deck value without a key here: {k} = {v:g}" for k, v in others.items()
+    ]
     b = float(deck.material.get("b", 0.0))
     coupling, notes = _sync(deck)
     doc: dict = {
-        "case": {"name": deck.stem, "mode": "two-way" if two_way else "mech",
-                 "description": f"imported from the M-LDPM deck {Path(deck.path).name} "
-                                "(Yin et al. 2024) by mldpm-mesh --from-deck; SI units",
-                 "#": [] if two_way else [
-                     f"no {deck.stem}-edgeEle.inp beside the deck: no [flow] values, so mode = "
-                     "\"mech\"; add [flow] for a coupled run"]},
+        "case": {
+            "name": deck.stem,
+            "mode": "two-way" if two_way else "mech",
+            "description": f"imported from the M-LDPM deck {Path(deck.path).name} "
+            "(Yin et al. 2024) by mldpm-mesh --from-deck; SI units",
+            "#": []
+            if two_way
+            else [
+                f"no {deck.stem}-edgeEle.inp beside the deck: no [flow] values, so mode = "
+                '"mech"; add [flow] for a coupled run'
+            ],
+        },
         "biot": {"b": b, "#": "the deck's BiotCoefficient, shared by [mech] and [flow]"},
-        "mesh": {"deck": rel} if deck.tets_source == "deck" else {
-            "deck": rel, "tets": "delaunay",
+        "mesh": {"deck": rel}
+        if deck.tets_source == "deck"
+        else {
+            "deck": rel,
+            "tets": "delaunay",
             "#": "the deck has no tets: ours, from the Delaunay tetrahedralization of its "
-                 "_particles.dat"},
+            "_particles.dat",
+        },
         "mech": {
             "material": mat,
-            "time": {"dt": deck.dt, "#": "the deck's *Dynamic, Explicit increment [s]; "
-                     "Abaqus bulk viscosity is not modelled"} if deck.dt else {
-                "#": "the deck has no *Dynamic, Explicit step: dt from our stable estimate"},
+            "time": {
+                "dt": deck.dt,
+                "#": "the deck's *Dynamic, Explicit increment [s]; "
+                "Abaqus bulk viscosity is not modelled",
+            }
+            if deck.dt
+            else {"#": "the deck has no *Dynamic, Explicit step: dt from our stable estimate"},
         },
         "coupling": dict(coupling, **{"#": notes}),
     }
@@ -123,29 +169,42 @@ def case_dict(deck, mesh_path: str | None = None, decks_folder: Path | None = No
     else:
         doc["mech"]["#"] = "the deck has no *Boundary: add [[mech.bc]] entries"
     if deck.loaded_set is not None:
-        load = {"set": deck.loaded_set, "kind": "pressure", "value": deck.surface_pressure,
-                "#": "the deck's *Dsload on its S3R skin, applied to the face set directly "
-                     "(on the paper's decks the skin's triangles are the set's, so the nodal "
-                     "forces are the same; the skin's shell stiffness is not modelled: "
-                     "docs/interop.md)"}
+        load = {
+            "set": deck.loaded_set,
+            "kind": "pressure",
+            "value": deck.surface_pressure,
+            "#": "the deck's *Dsload on its S3R skin, applied to the face set directly "
+            "(on the paper's decks the skin's triangles are the set's, so the nodal "
+            "forces are the same; the skin's shell stiffness is not modelled: "
+            "docs/interop.md)",
+        }
         if deck.amplitude is not None:
-            load.update(history="table", times=[float(x) for x in deck.amplitude[:, 0]],
-                        values=[float(x) for x in deck.amplitude[:, 1]])
+            load.update(
+                history="table",
+                times=[float(x) for x in deck.amplitude[:, 0]],
+                values=[float(x) for x in deck.amplitude[:, 1]],
+            )
         doc["mech"]["load"] = [load]
     if two_way:
         f = deck.flow.properties
         fm = {k: float(f[k]) for k in ("rho_f", "mu_f", "K_f", "kappa_0", "M_b", "p_0")}
         fm["#"] = ["from the flow deck's *UEL PROPERTY, SI units; b is [biot] b"]
         if not math.isclose(f["b"], b):
-            fm["#"].append(f"the flow deck has b = {f['b']:g}; a coupled run needs one value: "
-                           f"[biot] b is the LDPM deck's BiotCoefficient ({b:g})")
+            fm["#"].append(
+                f"the flow deck has b = {f['b']:g}; a coupled run needs one value: "
+                f"[biot] b is the LDPM deck's BiotCoefficient ({b:g})"
+            )
         doc["flow"] = {"material": fm}
         if deck.flow.dt:
-            doc["flow"]["time"] = {"dt": float(deck.flow.dt),
-                                   "#": "the *Heat Transfer initial increment [s, flow time]"}
+            doc["flow"]["time"] = {
+                "dt": float(deck.flow.dt),
+                "#": "the *Heat Transfer initial increment [s, flow time]",
+            }
         if deck.flow.pressure_bcs:
-            doc["flow"]["bc"] = [{"set": name, "kind": "pressure", "value": float(v)}
-                                 for name, v in deck.flow.pressure_bcs]
+            doc["flow"]["bc"] = [
+                {"set": name, "kind": "pressure", "value": float(v)}
+                for name, v in deck.flow.pressure_bcs
+            ]
     return doc
 
 
@@ -154,11 +213,13 @@ def case_toml(deck, mesh_path: str | None = None, decks_folder: Path | None = No
     is read back through :func:`mldpm_case.read_config` (the sections whose readers
     are registered) before it is returned, so an importer never writes a case our
     solvers refuse."""
-    text = dumps_commented(case_dict(deck, mesh_path, decks_folder),
-                           header=f"# Case from the M-LDPM deck {deck.path}\n"
-                                  "# Written by mldpm-mesh --from-deck; SI units; edit freely.")
-    read_config(Case.from_text(text, f"<case of {Path(deck.path).name}>"),
-                tuple(s for s in ("coupling", "mech", "flow") if s in registered()))
+    text = dumps_commented(
+        case_dict(deck, mesh_path, decks_folder),
+        header=f"# Case from the M-LDPM deck {deck.path}\n"
+        "# Written by mldpm-mesh --from-deck; SI units; edit freely.",
+    )
+    read_config(
+        Case.from_text(text, f"<case of {Path(deck.path).name}>"),
+        tuple(s for s in ("coupling", "mech", "flow") if s in registered()),
+    )
     return text
-
-

@@ -51,20 +51,27 @@ def _check_values(data: dict, path: str) -> None:
     while stack:
         where, node, depth, in_list = stack.pop()
         if depth > MAX_DEPTH:
-            raise CaseError(f"{path}: {where or 'the document'}: nested deeper than {MAX_DEPTH} "
-                            "levels; a case has tables of numbers, strings and short lists")
+            raise CaseError(
+                f"{path}: {where or 'the document'}: nested deeper than {MAX_DEPTH} "
+                "levels; a case has tables of numbers, strings and short lists"
+            )
         if isinstance(node, dict):
-            stack.extend((f"{where}.{k}" if where else str(k), v, depth + 1, False)
-                         for k, v in node.items())
+            stack.extend(
+                (f"{where}.{k}" if where else str(k), v, depth + 1, False) for k, v in node.items()
+            )
         elif isinstance(node, list):
             stack.extend((f"{where}[{i}]", v, depth + 1, True) for i, v in enumerate(node))
         elif isinstance(node, float):
             if math.isnan(node) or (in_list and math.isinf(node)):
-                raise CaseError(f"{path}: {where}: {node} is not a usable number; give a finite "
-                                "value in SI units")
+                raise CaseError(
+                    f"{path}: {where}: {node} is not a usable number; give a finite "
+                    "value in SI units"
+                )
             if math.isfinite(node) and abs(node) > MAGNITUDE_LIMIT:
-                raise CaseError(f"{path}: {where}: {node:g} is beyond any plausible value "
-                                f"(|x| <= {MAGNITUDE_LIMIT:g} in SI units); check the unit scale")
+                raise CaseError(
+                    f"{path}: {where}: {node:g} is beyond any plausible value "
+                    f"(|x| <= {MAGNITUDE_LIMIT:g} in SI units); check the unit scale"
+                )
 
 
 @dataclass
@@ -84,8 +91,9 @@ class Case:
         try:
             text = p.read_bytes().decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise CaseError(f"{p}: not UTF-8 text (byte {exc.start}); save the case as "
-                            "UTF-8") from None
+            raise CaseError(
+                f"{p}: not UTF-8 text (byte {exc.start}); save the case as UTF-8"
+            ) from None
         except OSError as exc:
             raise CaseError(f"{p}: cannot read the case file ({exc.strerror})") from None
         return cls.from_text(text, str(p))
@@ -97,8 +105,9 @@ class Case:
         except tomllib.TOMLDecodeError as exc:
             raise CaseError(f"{path}: not valid TOML: {exc}") from None
         except RecursionError:
-            raise CaseError(f"{path}: not a usable case: arrays or tables nested too deeply") \
-                from None
+            raise CaseError(
+                f"{path}: not a usable case: arrays or tables nested too deeply"
+            ) from None
         _check_values(data, path)
         return cls(data=data, path=path, text=text)
 
@@ -204,8 +213,9 @@ class Section:
             raise self.error(key, f"must be a number{' in ' + unit if unit else ''}, got {v!r}")
         v = float(v)
         if not math.isfinite(v):
-            raise self.error(key, f"must be a finite number{' in ' + unit if unit else ''}, "
-                             f"got {v}")
+            raise self.error(
+                key, f"must be a finite number{' in ' + unit if unit else ''}, got {v}"
+            )
         if min is not None and v < min:
             raise self.error(key, f"must be >= {min:g}, got {v:g}")
         if max is not None and v > max:
@@ -220,14 +230,17 @@ class Section:
                 f"{v:g} {unit} is outside the plausible range {typical[0]:g}..{typical[1]:g} {unit}; "
                 f"case files are SI ({unit}): check the unit scale (e.g. MPa vs Pa, mm vs m)",
             )
-        if typical is None and max is None and max_exclusive is None and \
-                abs(v) > UNRANGED_LIMIT:
-            raise self.error(key, f"{v:g} {unit} is beyond any plausible value (|x| <= "
-                             f"{UNRANGED_LIMIT:g}); case files are SI: check the unit scale")
+        if typical is None and max is None and max_exclusive is None and abs(v) > UNRANGED_LIMIT:
+            raise self.error(
+                key,
+                f"{v:g} {unit} is beyond any plausible value (|x| <= "
+                f"{UNRANGED_LIMIT:g}); case files are SI: check the unit scale",
+            )
         return v
 
-    def get_int(self, key: str, default: Any = _MISSING, *, min: int | None = None,
-                max: int = INT_LIMIT) -> int:
+    def get_int(
+        self, key: str, default: Any = _MISSING, *, min: int | None = None, max: int = INT_LIMIT
+    ) -> int:
         """An integer in ``[min, max]``; counts above :data:`INT_LIMIT` are refused as a
         slip unless the key's reader allows them with ``max``."""
         v = self.raw(key, default)

@@ -43,8 +43,9 @@ class History:
         t = np.asarray(self.times, dtype=float).reshape(-1)
         v = np.asarray(self.values, dtype=float).reshape(-1)
         if t.size < 1 or t.size != v.size:
-            raise ValueError(f"History needs one value per time, got {t.size} times and "
-                             f"{v.size} values")
+            raise ValueError(
+                f"History needs one value per time, got {t.size} times and {v.size} values"
+            )
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "values", v)
 
@@ -56,8 +57,7 @@ class History:
     @classmethod
     def ramp(cls, rise_time: float, start: float = 0.0, end: float = 1.0) -> History:
         """Linear from ``start`` at t = 0 to ``end`` at ``rise_time`` [s], then constant."""
-        return cls(np.array([0.0, float(rise_time)]), np.array([float(start), float(end)]),
-                   "ramp")
+        return cls(np.array([0.0, float(rise_time)]), np.array([float(start), float(end)]), "ramp")
 
     @classmethod
     def table(cls, times, values) -> History:
@@ -84,9 +84,12 @@ class History:
         return float(self.times[-1]) if self.kind == "ramp" else 0.0
 
     def __eq__(self, other) -> bool:
-        return (isinstance(other, History) and self.kind == other.kind
-                and np.array_equal(self.times, other.times)
-                and np.array_equal(self.values, other.values))
+        return (
+            isinstance(other, History)
+            and self.kind == other.kind
+            and np.array_equal(self.times, other.times)
+            and np.array_equal(self.values, other.values)
+        )
 
     __hash__ = None  # mutable arrays inside: not hashable
 
@@ -152,8 +155,11 @@ class History:
                 out[value_key] = self.end
                 out["start"] = self.start
             return out
-        return {"history": "table", "times": [float(x) for x in self.times],
-                "values": [float(x) for x in self.values]}
+        return {
+            "history": "table",
+            "times": [float(x) for x in self.times],
+            "values": [float(x) for x in self.values],
+        }
 
 
 def _numbers(sec: Section, key: str, unit: str) -> list[float]:
@@ -162,13 +168,15 @@ def _numbers(sec: Section, key: str, unit: str) -> list[float]:
         raise sec.error(key, "must not be empty")
     for v in vals:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise sec.error(key, f"entries must be finite numbers{' in ' + unit if unit else ''}, "
-                            f"got {v!r}")
+            raise sec.error(
+                key, f"entries must be finite numbers{' in ' + unit if unit else ''}, got {v!r}"
+            )
     return [float(v) for v in vals]
 
 
-def read_table(sec: Section, unit: str = "", typical: tuple | None = None,
-               value_key: str = "values") -> History:
+def read_table(
+    sec: Section, unit: str = "", typical: tuple | None = None, value_key: str = "values"
+) -> History:
     """``times`` [s] -> ``value_key``: piecewise linear, constant outside."""
     times = _numbers(sec, "times", "s")
     values = _numbers(sec, value_key, unit)
@@ -179,8 +187,11 @@ def read_table(sec: Section, unit: str = "", typical: tuple | None = None,
     if typical:
         for v in values:
             if v != 0.0 and not typical[0] <= abs(v) <= typical[1]:
-                raise sec.error(value_key, f"{v:g} {unit} is outside the plausible range "
-                                f"{typical[0]:g}..{typical[1]:g} {unit}; check the unit scale")
+                raise sec.error(
+                    value_key,
+                    f"{v:g} {unit} is outside the plausible range "
+                    f"{typical[0]:g}..{typical[1]:g} {unit}; check the unit scale",
+                )
     return History.table(times, values)
 
 
@@ -192,13 +203,19 @@ def read_multiplier(sec: Section) -> History:
         return History.constant(1.0)
     if kind == "ramp":
         # mech time of a quasi-static explicit run: ns..1000 s (a x1e6 slip is refused)
-        return History.ramp(sec.get_float("rise_time", min_exclusive=0.0, typical=(1e-9, 1e3),
-                                          unit="s"))
+        return History.ramp(
+            sec.get_float("rise_time", min_exclusive=0.0, typical=(1e-9, 1e3), unit="s")
+        )
     return read_table(sec)
 
 
-def read_value_history(sec: Section, unit: str, typical: tuple | None,
-                       default_start: float = 0.0, value_key: str = "value") -> History:
+def read_value_history(
+    sec: Section,
+    unit: str,
+    typical: tuple | None,
+    default_start: float = 0.0,
+    value_key: str = "value",
+) -> History:
     """A prescribed value f(t) (``[flow]``): ``value`` constant, a ramp ``start`` ->
     ``value`` over ``rise_time`` (``start`` defaults to ``default_start``), or a table."""
     kind = sec.get_str("history", "constant", choices=HISTORIES)

@@ -70,22 +70,28 @@ def migrate_text(text: str) -> tuple[str, list[str]]:
             continue
         if table == "sweep" and key in ('"mech.material.b"', '"flow.material.b"'):
             if sweep_b_seen:
-                notes.append(f"[sweep] {key} dropped (one \"biot.b\")")
+                notes.append(f'[sweep] {key} dropped (one "biot.b")')
                 v = _value_of(rest)
                 skipping = v.count("[") - v.count("]")
                 continue
             sweep_b_seen = True
             out.append(f'{ind}"biot.b"{eq}{rest}' + ("\n" if ln.endswith("\n") else ""))
-            notes.append(f"[sweep] {key} -> \"biot.b\"")
+            notes.append(f'[sweep] {key} -> "biot.b"')
             continue
         out.append(ln)
     if biot:
         values = sorted(set(biot))
         if len(values) > 1:
-            raise ValueError(f"the Biot coefficient differs between [mech.material] and "
-                             f"[flow.material] ({' vs '.join(values)}); give one value")
-        block = ["[biot]\n", f"b = {values[0]}                         # Biot coefficient [-], "
-                 "shared by [mech] and [flow]\n", "\n"]
+            raise ValueError(
+                f"the Biot coefficient differs between [mech.material] and "
+                f"[flow.material] ({' vs '.join(values)}); give one value"
+            )
+        block = [
+            "[biot]\n",
+            f"b = {values[0]}                         # Biot coefficient [-], "
+            "shared by [mech] and [flow]\n",
+            "\n",
+        ]
         at = first_solver_table if first_solver_table is not None else len(out)
         while at > 0 and out[at - 1].lstrip().startswith("#"):  # above the table's comment
             at -= 1

@@ -13,14 +13,29 @@ from .document import Case, CaseError
 #: (tables the key may sit in, old key, the fix)
 RENAMED = (
     (("flow.bc",), "type", "renamed: write kind = {value!r} (one spelling with [[mech.bc]])"),
-    (("flow.mechanics.crack_opening_normal", "flow.mechanics.volumetric_strain"), "type",
-     "renamed: write kind = {value!r}"),
-    (("flow.bc", "flow.mechanics.crack_opening_normal", "flow.mechanics.volumetric_strain",
-      "mech.bc", "mech.load", "mech.pressure"), "t_ramp",
-     "renamed: write rise_time = {value!r} (one ramp vocabulary in [mech] and [flow])"),
-    (("mech.material", "flow.material"), "b",
-     "moved: the Biot coefficient is given once, shared by both solvers; write it as "
-     "[biot] b = {value!r} and remove it here"),
+    (
+        ("flow.mechanics.crack_opening_normal", "flow.mechanics.volumetric_strain"),
+        "type",
+        "renamed: write kind = {value!r}",
+    ),
+    (
+        (
+            "flow.bc",
+            "flow.mechanics.crack_opening_normal",
+            "flow.mechanics.volumetric_strain",
+            "mech.bc",
+            "mech.load",
+            "mech.pressure",
+        ),
+        "t_ramp",
+        "renamed: write rise_time = {value!r} (one ramp vocabulary in [mech] and [flow])",
+    ),
+    (
+        ("mech.material", "flow.material"),
+        "b",
+        "moved: the Biot coefficient is given once, shared by both solvers; write it as "
+        "[biot] b = {value!r} and remove it here",
+    ),
 )
 
 
@@ -44,5 +59,4 @@ def check_spellings(case: Case) -> None:
         for dotted in tables:
             for name, table in _tables(case, dotted):
                 if old in table:
-                    raise CaseError(f"{case.path}: [{name}] {old}: "
-                                    + fix.format(value=table[old]))
+                    raise CaseError(f"{case.path}: [{name}] {old}: " + fix.format(value=table[old]))

@@ -53,7 +53,7 @@ def read_sweep(case: Case, sections: Mapping[str, Any] | None = None) -> Sweep:
     how = sec.get_str("mode", "product", choices=("product", "zip"))
     keys = [k for k in sec.data if k != "mode"]
     if not keys:
-        raise CaseError(f"{case.path}: [sweep] lists no keys; add e.g. \"biot.b\" = [0, 0.5]")
+        raise CaseError(f'{case.path}: [sweep] lists no keys; add e.g. "biot.b" = [0, 0.5]')
     lists = []
     for k in keys:
         v = sec.raw(k)
@@ -62,8 +62,11 @@ def read_sweep(case: Case, sections: Mapping[str, Any] | None = None) -> Sweep:
         try:
             _get_dotted(case.data, k)
         except KeyError:
-            raise sec.error(k, f"the case has no key {k!r}; a sweep varies existing keys "
-                               "(write its default value in the case first)") from None
+            raise sec.error(
+                k,
+                f"the case has no key {k!r}; a sweep varies existing keys "
+                "(write its default value in the case first)",
+            ) from None
         lists.append(v)
     if how == "zip":
         if len({len(v) for v in lists}) != 1:

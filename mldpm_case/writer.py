@@ -97,8 +97,7 @@ def _is_table_array(v) -> bool:
 
 
 def _has_scalars(d: Mapping[str, Any]) -> bool:
-    return any(k == "#" or not (isinstance(v, Mapping) or _is_table_array(v))
-               for k, v in d.items())
+    return any(k == "#" or not (isinstance(v, Mapping) or _is_table_array(v)) for k, v in d.items())
 
 
 def dumps_commented(doc: Mapping[str, Any], header: str = "") -> str:

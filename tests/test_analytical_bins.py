@@ -55,7 +55,12 @@ def test_linear_field_exact():
     values = 3.0 - 2.0 * coord
     edges = np.linspace(0.1, 0.725, 6)
     _, means, counts = bin_profile(coord, values, edges)
-    sums = np.array([coord[(coord >= a) & (coord < b)].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    sums = np.array(
+        [
+            coord[(coord >= a) & (coord < b)].mean()
+            for a, b in zip(edges[:-1], edges[1:], strict=True)
+        ]
+    )
     assert_allclose(means, 3.0 - 2.0 * sums, rtol=1e-12)
     assert counts.sum() == coord.size
 

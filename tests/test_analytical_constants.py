@@ -55,8 +55,9 @@ def test_moduli_relations(constants):
     # paper: K_u = M_b b^2 + E_c / [3 (1 - 2 nu)]
     assert_allclose(c.K_u, c.M_b * c.b**2 + c.E / (3 * (1 - 2 * c.nu)), rtol=1e-14)
     # undrained constrained modulus from nu_u, as for the drained one
-    assert_allclose(c.undrained_oedometric_modulus,
-                    2 * c.G * (1 - c.nu_u) / (1 - 2 * c.nu_u), rtol=1e-12)
+    assert_allclose(
+        c.undrained_oedometric_modulus, 2 * c.G * (1 - c.nu_u) / (1 - 2 * c.nu_u), rtol=1e-12
+    )
     assert c.nu <= c.nu_u < 0.5
 
 
@@ -69,8 +70,7 @@ def test_storage_and_consolidation_coefficient_match_paper_forms(constants):
     c_paper = 2 * kappa * G * (1 - nu) * (nu_u - nu) / (b**2 * (1 - 2 * nu) ** 2 * (1 - nu_u))
     assert_allclose(c.consolidation_coefficient, c_paper, rtol=1e-12)
     H = c.oedometric_modulus
-    assert_allclose(c.consolidation_coefficient,
-                    c.mobility * M * H / (H + b**2 * M), rtol=1e-14)
+    assert_allclose(c.consolidation_coefficient, c.mobility * M * H / (H + b**2 * M), rtol=1e-14)
 
 
 def test_consolidation_coefficient_from_discrete_storage(constants):
@@ -100,8 +100,9 @@ def test_loading_efficiency_matches_paper_and_dc(constants):
     gamma_dc = c.skempton_B * (1 + c.nu_u) / (3 * (1 - c.nu_u))
     assert_allclose(c.loading_efficiency, gamma_dc, rtol=1e-12)
     # Wang (2000) Eq. 2.52: b = 3 (nu_u - nu) / [B (1 - 2 nu)(1 + nu_u)]
-    assert_allclose(c.b, 3 * (c.nu_u - c.nu) / (c.skempton_B * (1 - 2 * c.nu) * (1 + c.nu_u)),
-                    rtol=1e-12)
+    assert_allclose(
+        c.b, 3 * (c.nu_u - c.nu) / (c.skempton_B * (1 - 2 * c.nu) * (1 + c.nu_u)), rtol=1e-12
+    )
 
 
 def test_table1_numbers():
@@ -113,8 +114,17 @@ def test_table1_numbers():
     assert_allclose(c.loading_efficiency, 0.99845, rtol=1e-4)
 
 
-@pytest.mark.parametrize("bad", [dict(E=-1.0), dict(nu=0.5), dict(b=1.5), dict(M_b=0.0),
-                                 dict(M_b=math.inf), dict(mobility=-1.0)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(E=-1.0),
+        dict(nu=0.5),
+        dict(b=1.5),
+        dict(M_b=0.0),
+        dict(M_b=math.inf),
+        dict(mobility=-1.0),
+    ],
+)
 def test_invalid_constants_rejected(bad):
     kw = dict(E=1e10, nu=0.2, b=0.5, M_b=1e10, mobility=1e-17)
     kw.update(bad)

@@ -74,8 +74,12 @@ def test_pressure_eq37():
     assert abs(p[-1]) < 1e-6
     h = 1e-4
     rr = r[1:-1]
-    flux = lambda x: x * (hollow_cylinder_pressure(np.clip(x + h / 2, R_I, R_O), r_i=R_I, r_o=R_O, p_i=P_I)  # noqa: E731
-                          - hollow_cylinder_pressure(np.clip(x - h / 2, R_I, R_O), r_i=R_I, r_o=R_O, p_i=P_I)) / h
+
+    def flux(x):
+        p_hi = hollow_cylinder_pressure(np.clip(x + h / 2, R_I, R_O), r_i=R_I, r_o=R_O, p_i=P_I)
+        p_lo = hollow_cylinder_pressure(np.clip(x - h / 2, R_I, R_O), r_i=R_I, r_o=R_O, p_i=P_I)
+        return x * (p_hi - p_lo) / h
+
     inner = rr[(rr > R_I + h) & (rr < R_O - h)]
     div = (flux(inner + h / 2) - flux(inner - h / 2)) / h
     assert np.max(np.abs(div)) * R_I < 1e-6 * P_I
@@ -101,7 +105,11 @@ def test_b0_reduces_to_lame(plane, outer, nu):
         assert_allclose(sol.sigma_theta, st, rtol=1e-12)
     else:
         # u = A r + B/r with u(r_o) = 0 and sigma_r(r_i) = -p
-        lam = c.lame_lambda if plane == "strain" else 2 * c.G * c.lame_lambda / (c.lame_lambda + 2 * c.G)
+        lam = (
+            c.lame_lambda
+            if plane == "strain"
+            else 2 * c.G * c.lame_lambda / (c.lame_lambda + 2 * c.G)
+        )
         G = c.G
         # sigma_r = 2(lam+G) A - 2G B / r^2 ; A = -B / r_o^2
         B = P_I / (2 * (lam + G) / b2 + 2 * G / a2)
@@ -158,7 +166,9 @@ def test_equilibrium_constitution_and_bcs(nu, b, outer, p_m, plane):
     r = np.linspace(R_I + 2 * h, R_O - 2 * h, 80)
 
     def at(x):
-        return hollow_cylinder_steady(x, c, r_i=R_I, r_o=R_O, p_i=P_I, p_m=p_m, outer=outer, plane=plane)
+        return hollow_cylinder_steady(
+            x, c, r_i=R_I, r_o=R_O, p_i=P_I, p_m=p_m, outer=outer, plane=plane
+        )
 
     s, sp, sm = at(r), at(r + h), at(r - h)
     scale = P_I / R_I
@@ -193,8 +203,16 @@ def test_equilibrium_constitution_and_bcs(nu, b, outer, p_m, plane):
 def _eq38_printed(r_bar, b, nu, p_bar, r_o_bar):
     """The paper's Eq. 38 as printed, reading its bare 'r' as r_bar."""
     k = r_o_bar**2 / (r_o_bar**2 - 1)
-    first = -b * p_bar * (1 - nu**2) / 2 * (k * ((1 + nu) / (1 - nu) / r_bar + r_bar)
-                                            + r_bar * (1 / (1 + nu) - np.log(r_bar)) / np.log(r_o_bar))
+    first = (
+        -b
+        * p_bar
+        * (1 - nu**2)
+        / 2
+        * (
+            k * ((1 + nu) / (1 - nu) / r_bar + r_bar)
+            + r_bar * (1 / (1 + nu) - np.log(r_bar)) / np.log(r_o_bar)
+        )
+    )
     second = -(1 - b) * p_bar * k * ((1 + nu) / r_bar + r_bar * (1 - nu) / r_o_bar**2)
     return first + second
 
@@ -221,8 +239,10 @@ def test_normalised_output_and_sign():
     assert_allclose(sol.u_bar_over_p_bar, sol.displacement / R_I / (P_I / c.E), rtol=1e-14)
     assert np.all(sol.displacement > 0.0)  # outward expansion
     # a stiffer Biot coupling pushes the wall further out (paper Figs. 14-16)
-    u_b = [hollow_cylinder_steady(r, constants_for(0.1, b), r_i=R_I, r_o=R_O, p_i=P_I).displacement[-1]
-           for b in (0.0, 0.5, 1.0)]
+    u_b = [
+        hollow_cylinder_steady(r, constants_for(0.1, b), r_i=R_I, r_o=R_O, p_i=P_I).displacement[-1]
+        for b in (0.0, 0.5, 1.0)
+    ]
     assert u_b[0] < u_b[1] < u_b[2]
 
 

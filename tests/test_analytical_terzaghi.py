@@ -62,7 +62,9 @@ def test_mode1_long_time_limit():
     u = terzaghi_displacement(z, 8.0 * T_OF_TAU, CONSTANTS, **kw(1))
     H = CONSTANTS.oedometric_modulus
     assert_allclose(u, LOAD * (L - z) / H, rtol=1e-10, atol=1e-14)
-    assert_allclose(terzaghi_settlement(8.0 * T_OF_TAU, CONSTANTS, **kw(1)), LOAD * L / H, rtol=1e-10)
+    assert_allclose(
+        terzaghi_settlement(8.0 * T_OF_TAU, CONSTANTS, **kw(1)), LOAD * L / H, rtol=1e-10
+    )
 
 
 def test_mode1_undrained_limit():
@@ -88,7 +90,9 @@ def test_mode1_consolidation_amount_matches_eq33_with_t_star():
     """Eq. 33's second coefficient, read with t* (the printed p* is a typo)."""
     c = CONSTANTS
     du = terzaghi_settlement(8.0 * T_OF_TAU, c, **kw(1)) - terzaghi_settlement(0.0, c, **kw(1))
-    assert_allclose(du, LOAD * L * (c.nu_u - c.nu) / (2 * c.G * (1 - c.nu) * (1 - c.nu_u)), rtol=1e-10)
+    assert_allclose(
+        du, LOAD * L * (c.nu_u - c.nu) / (2 * c.G * (1 - c.nu) * (1 - c.nu_u)), rtol=1e-10
+    )
 
 
 def test_mode2_limits():
@@ -112,7 +116,9 @@ def test_pressure_monotone_in_time_and_bounded():
     p1 = terzaghi_pressure(z[:, None], times[None, :], CONSTANTS, **kw(1))
     p2 = terzaghi_pressure(z[:, None], times[None, :], CONSTANTS, **kw(2))
     p0 = terzaghi_initial_pressure(CONSTANTS, LOAD)
-    assert np.all(np.diff(p1, axis=1) <= 1e-9 * LOAD) and np.all(np.diff(p2, axis=1) >= -1e-9 * LOAD)
+    assert np.all(np.diff(p1, axis=1) <= 1e-9 * LOAD) and np.all(
+        np.diff(p2, axis=1) >= -1e-9 * LOAD
+    )
     assert p1.min() >= -1e-12 * LOAD and p1.max() <= p0 * (1 + 1e-12)
     assert p2.min() >= -1e-12 * LOAD and p2.max() <= LOAD * (1 + 1e-12)
 
@@ -129,14 +135,24 @@ def test_fourier_and_image_forms_agree(kind, tau):
 
 def _F1_printed(chi, tau, n_terms):
     m = np.arange(1, 2 * n_terms, 2, dtype=float)
-    return 1.0 - np.sum(4 / (m * np.pi) * np.sin(np.multiply.outer(chi, m) * np.pi / 2)
-                        * np.exp(-(m**2) * np.pi**2 * tau), axis=-1)
+    return 1.0 - np.sum(
+        4
+        / (m * np.pi)
+        * np.sin(np.multiply.outer(chi, m) * np.pi / 2)
+        * np.exp(-(m**2) * np.pi**2 * tau),
+        axis=-1,
+    )
 
 
 def _F2_printed(chi, tau, n_terms):
     m = np.arange(1, 2 * n_terms, 2, dtype=float)
-    return np.sum(8 / (m * np.pi) ** 2 * np.cos(np.multiply.outer(chi, m) * np.pi / 2)
-                  * (1 - np.exp(-(m**2) * np.pi**2 * tau)), axis=-1)
+    return np.sum(
+        8
+        / (m * np.pi) ** 2
+        * np.cos(np.multiply.outer(chi, m) * np.pi / 2)
+        * (1 - np.exp(-(m**2) * np.pi**2 * tau)),
+        axis=-1,
+    )
 
 
 @pytest.mark.parametrize("tau", [1e-4, 1e-3, 0.03, 0.3])
@@ -182,7 +198,9 @@ def _method_of_lines(n_intervals, mode, times, rise_time=0.0):
     n = n_intervals
     lower = np.ones(n - 1)
     lower[-1] = 2.0  # p_{N+1} = p_{N-1}
-    lap = sparse.diags([lower, -2.0 * np.ones(n), np.ones(n - 1)], [-1, 0, 1], format="csr") * (C / h**2)
+    lap = sparse.diags([lower, -2.0 * np.ones(n), np.ones(n - 1)], [-1, 0, 1], format="csr") * (
+        C / h**2
+    )
     p0 = terzaghi_initial_pressure(CONSTANTS, LOAD)
 
     def ramp(t):
@@ -204,8 +222,9 @@ def _method_of_lines(n_intervals, mode, times, rise_time=0.0):
     pieces = [0.0, rise_time, max(times)] if rise_time > 0.0 else [0.0, max(times)]
     out = {}
     for a, b in zip(pieces[:-1], pieces[1:], strict=True):
-        sol = integrate.solve_ivp(rhs, (a, b), y, method="BDF", jac=lap, rtol=1e-10,
-                                  atol=1e-8 * LOAD, dense_output=True)
+        sol = integrate.solve_ivp(
+            rhs, (a, b), y, method="BDF", jac=lap, rtol=1e-10, atol=1e-8 * LOAD, dense_output=True
+        )
         for t in times:
             if a < t <= b:
                 out[t] = np.concatenate([[top(t)], sol.sol(t)])
@@ -248,8 +267,9 @@ def test_ramp_against_method_of_lines(mode):
     rise = 0.1 * T_OF_TAU  # about the deck's 1e-2 s mechanical ramp times k_time
     times = list(TAUS * T_OF_TAU)
     z, p_fd = _method_of_lines(200, mode, times, rise_time=rise)
-    p_an = terzaghi_pressure(z[:, None], np.array(times)[None, :], CONSTANTS,
-                             **kw(mode, rise_time=rise))
+    p_an = terzaghi_pressure(
+        z[:, None], np.array(times)[None, :], CONSTANTS, **kw(mode, rise_time=rise)
+    )
     assert np.max(np.abs(p_fd - p_an)) < 2e-5 * LOAD
     u_scale = LOAD * L / CONSTANTS.oedometric_modulus
     for j, t in enumerate(times):
@@ -261,6 +281,7 @@ def test_ramp_against_method_of_lines(mode):
 # ------------------------------------------------------------------------- ramp
 def _convolved(fun, z, t, mode, rise, scale):
     """(1/t_r) int_{max(0, t - t_r)}^{t} step(z, s) ds  (Duhamel for a linear ramp)."""
+
     def step(s):
         return float(fun(z, s, CONSTANTS, **kw(mode)))
 

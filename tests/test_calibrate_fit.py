@@ -88,8 +88,13 @@ def test_edit_material_keeps_the_rest():
     new = edit_material(text, {"E0": 3.3e10, "alpha": 0.2, "l_t": 0.1}, "fitted")
     assert "E0 = 33000000000.0                # [Pa] a guess" in new
     assert "# fitted\n[mech.material]            # the law\n" in new
-    assert new.replace("E0 = 33000000000.0", "E0 = 4.0e10").replace("alpha = 0.2", "alpha = 0.25"
-           ).replace("# fitted\n", "").replace("l_t = 0.1\n", "") == text
+    assert (
+        new.replace("E0 = 33000000000.0", "E0 = 4.0e10")
+        .replace("alpha = 0.2", "alpha = 0.25")
+        .replace("# fitted\n", "")
+        .replace("l_t = 0.1\n", "")
+        == text
+    )
     mat = read_settings(Case.from_text(new)).material
     assert (mat.E0, mat.alpha, mat.l_t) == (3.3e10, 0.2, 0.1)
     with pytest.raises(ValueError, match="mech.material"):
@@ -102,8 +107,21 @@ def test_cli_fit_writes_case_and_json(tmp_path, monkeypatch):
     case = tmp_path / "c.toml"
     case.write_text(MESH.format(seed=3) + MATERIAL)
     out = tmp_path / "fitted.toml"
-    res = CliRunner().invoke(main, ["fit", str(case), "--E", "30e9", "--nu", "0.18", "-o",
-                                    str(out), "--json", str(tmp_path / "f.json")])
+    res = CliRunner().invoke(
+        main,
+        [
+            "fit",
+            str(case),
+            "--E",
+            "30e9",
+            "--nu",
+            "0.18",
+            "-o",
+            str(out),
+            "--json",
+            str(tmp_path / "f.json"),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "fitted E0" in res.output and "evaluation 1" in res.output
     mat = read_settings(Case.load(out)).material

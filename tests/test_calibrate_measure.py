@@ -101,8 +101,9 @@ def test_stiffness_is_the_solvers_elastic_operator(mesh, lat):
     t = np.zeros((mesh.facets.n, 3))
     t[:, 0] = lat.weight * B * 1.0e6
     f_p = fs.pressure_forces(p, B)
-    np.testing.assert_allclose(lat.B.T @ t.ravel(), f_p.ravel(), rtol=0,
-                               atol=1e-12 * np.abs(f_p).max())
+    np.testing.assert_allclose(
+        lat.B.T @ t.ravel(), f_p.ravel(), rtol=0, atol=1e-12 * np.abs(f_p).max()
+    )
 
 
 def test_rigid_motion_gives_no_force(mesh, lat):
@@ -140,10 +141,10 @@ def test_average_stress_equals_reactions(mesh, lat):
     nodes = surface_nodes(mesh)
     test = LinearTest(K, (6 * nodes[:, None] + np.arange(6)).ravel())
     x = mesh.particles.coords
-    strain = voigt_strain(3) + voigt_strain(0)          # shear yz plus uniaxial xx
+    strain = voigt_strain(3) + voigt_strain(0)  # shear yz plus uniaxial xx
     aff = affine_dofs(x, strain).ravel()
     d = test.solve(aff[test.p]).reshape(-1, 6)
-    f = (K @ d.ravel()).reshape(-1, 6)                   # support reactions (interior: 0)
+    f = (K @ d.ravel()).reshape(-1, 6)  # support reactions (interior: 0)
     inner = np.setdiff1d(np.arange(mesh.particles.n), nodes)
     assert np.abs(f[inner]).max() < 1e-9 * np.abs(f).max()
     s_react = (x - x.mean(axis=0)).T @ f[:, :3] / lat.volume
@@ -203,7 +204,7 @@ def test_direct_solve_is_the_explicit_end_state(mesh, lat):
     H_exp = (s.reactions()["top"][2] / (0.06 * 0.06)) / (-2.4e-6 / 0.12)
     H_dir = oedometer_moduli(mesh, lat, E0, ALPHA)[2]
     assert H_exp == pytest.approx(H_dir, rel=1e-4)
-    assert EPS < 1e-3                                    # small strain, elastic law
+    assert EPS < 1e-3  # small strain, elastic law
 
 
 def test_cli_measure_writes_table_and_json(tmp_path, monkeypatch):

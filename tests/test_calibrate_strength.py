@@ -70,8 +70,25 @@ def fitted(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("strength")
     case = _case(tmp)
     out, js = tmp / "out.toml", tmp / "out.json"
-    res = CliRunner().invoke(main, ["fit", str(case), "--E", "30e9", "--nu", "0.18", "--ft",
-                                    str(FT), "--GF", str(GF), "-o", str(out), "--json", str(js)])
+    res = CliRunner().invoke(
+        main,
+        [
+            "fit",
+            str(case),
+            "--E",
+            "30e9",
+            "--nu",
+            "0.18",
+            "--ft",
+            str(FT),
+            "--GF",
+            str(GF),
+            "-o",
+            str(out),
+            "--json",
+            str(js),
+        ],
+    )
     assert res.exit_code == 0, res.output
     return res.output, json.loads(js.read_text()), out.read_text()
 
@@ -102,30 +119,36 @@ def test_the_written_case_reproduces_the_fit(fitted):
     assert isinstance(mat, MaterialParams)
 
 
-@pytest.mark.parametrize("args, option", [
-    (["--ft", "3e6"], "--GF"),
-    (["--GF", "80"], "--ft"),
-    (["--ft", "3e6", "--GF", "0"], "--GF"),
-    (["--ft", "-1", "--GF", "80"], "--ft"),
-    (["--ft", "1e9", "--GF", "80"], "--ft"),          # 3 % of E: not a strength
-    (["--ft", "3e6", "--GF", "1e7"], "--GF"),         # l_t ~ 4e4 m: beyond any specimen
-    (["--ft", "3e6", "--GF", "1e-4"], "--GF"),        # l_t ~ 1e-7 m: below the aggregates
-    (["--ft", "3e6", "--GF", "80", "--specimen", "1,1"], "--specimen"),
-])
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["--ft", "3e6"], "--GF"),
+        (["--GF", "80"], "--ft"),
+        (["--ft", "3e6", "--GF", "0"], "--GF"),
+        (["--ft", "-1", "--GF", "80"], "--ft"),
+        (["--ft", "1e9", "--GF", "80"], "--ft"),  # 3 % of E: not a strength
+        (["--ft", "3e6", "--GF", "1e7"], "--GF"),  # l_t ~ 4e4 m: beyond any specimen
+        (["--ft", "3e6", "--GF", "1e-4"], "--GF"),  # l_t ~ 1e-7 m: below the aggregates
+        (["--ft", "3e6", "--GF", "80", "--specimen", "1,1"], "--specimen"),
+    ],
+)
 def test_impossible_targets_are_clean_errors(tmp_path, args, option):
     case = _case(tmp_path)
-    res = CliRunner().invoke(main, ["fit", str(case), "--E", "30e9", "--nu", "0.18", *args,
-                                    "-o", str(tmp_path / "o.toml")])
+    res = CliRunner().invoke(
+        main,
+        ["fit", str(case), "--E", "30e9", "--nu", "0.18", *args, "-o", str(tmp_path / "o.toml")],
+    )
     assert res.exit_code == 2, res.output
     assert option in res.output
-    assert "fit: test" not in res.output          # no tension test was run
+    assert "fit: test" not in res.output  # no tension test was run
     assert not (tmp_path / "o.toml").exists()
 
 
 def test_missing_r_st_is_named(tmp_path):
     """An elastic case (as the Terzaghi ones) may lack r_st; the tension test needs it."""
     case = _case(tmp_path, r_st="elastic_only = true")
-    res = CliRunner().invoke(main, ["fit", str(case), "--E", "30e9", "--nu", "0.18", "--ft",
-                                    "3e6", "--GF", "80"])
+    res = CliRunner().invoke(
+        main, ["fit", str(case), "--E", "30e9", "--nu", "0.18", "--ft", "3e6", "--GF", "80"]
+    )
     assert res.exit_code == 2, res.output
     assert "r_st" in res.output and "--r-st" in res.output

@@ -79,11 +79,16 @@ def test_shipped_case_reads_and_round_trips(path):
         cfg.mode = "mech"  # type: ignore[misc]
     again = from_text(tomlwrite.dumps(doc.data), str(path))
     skip = ("text", "sweep")  # texts: the writer's layout, not the file's
-    same({f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name not in skip},
-         {f.name: getattr(again, f.name) for f in dataclasses.fields(again) if f.name not in skip})
+    same(
+        {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name not in skip},
+        {f.name: getattr(again, f.name) for f in dataclasses.fields(again) if f.name not in skip},
+    )
     if cfg.sweep is not None:
-        same([(v.values, tomllib.loads(v.text)) for v in cfg.sweep.variants],
-             [(v.values, tomllib.loads(v.text)) for v in again.sweep.variants], "sweep")
+        same(
+            [(v.values, tomllib.loads(v.text)) for v in cfg.sweep.variants],
+            [(v.values, tomllib.loads(v.text)) for v in again.sweep.variants],
+            "sweep",
+        )
 
 
 def test_every_section_has_a_registered_reader():
@@ -113,8 +118,9 @@ def test_ramp_without_start_begins_at_p_init_in_solver_and_post():
     assert hist.kind == "ramp" and hist.value(0.0) == 1.0e5 and hist.value(17280.0) == 1.0e6
     with pytest.raises(CaseError, match=r"\[flow.bc\[0\]\] history: .*starts at 100000 Pa"):
         from_text(text, "drift.toml")
-    ok = from_text(text.replace("rise_time = 17280.0", "rise_time = 17280.0\nstart = 0.0"),
-                   "drift.toml")
+    ok = from_text(
+        text.replace("rise_time = 17280.0", "rise_time = 17280.0\nstart = 0.0"), "drift.toml"
+    )
     bc = _bc_top(ok)
     assert bc.history.value(0.0) == 0.0 and ok.flow.p_init == 1.0e5
     assert ok.post.setup.rise_time == bc.history.rise_time == 17280.0
@@ -137,13 +143,19 @@ def test_one_ramp_vocabulary_in_mech_and_flow():
 
 
 # ------------------------------------------------------------------ old spellings
-@pytest.mark.parametrize("old,new,words", [
-    ('kind = "pressure"\nvalue = 1.0e6', 'type = "pressure"\nvalue = 1.0e6',
-     (r"\[flow.bc\[0\]\] type", "kind = 'pressure'")),
-    ("rise_time = 17280.0", "t_ramp = 17280.0", (r"\[flow.bc\[0\]\] t_ramp", "rise_time")),
-    ("rho_f = ", "b = 0.5\nrho_f = ", (r"\[flow.material\] b", r"\[biot\] b = 0.5")),
-    ("rho_s = ", "b = 0.5\nrho_s = ", (r"\[mech.material\] b", r"\[biot\] b = 0.5")),
-])
+@pytest.mark.parametrize(
+    "old,new,words",
+    [
+        (
+            'kind = "pressure"\nvalue = 1.0e6',
+            'type = "pressure"\nvalue = 1.0e6',
+            (r"\[flow.bc\[0\]\] type", "kind = 'pressure'"),
+        ),
+        ("rise_time = 17280.0", "t_ramp = 17280.0", (r"\[flow.bc\[0\]\] t_ramp", "rise_time")),
+        ("rho_f = ", "b = 0.5\nrho_f = ", (r"\[flow.material\] b", r"\[biot\] b = 0.5")),
+        ("rho_s = ", "b = 0.5\nrho_s = ", (r"\[mech.material\] b", r"\[biot\] b = 0.5")),
+    ],
+)
 def test_old_spelling_names_the_new_one(old, new, words):
     text = _mode2(lambda s: s.replace(old, new, 1))
     assert text != _mode2()
@@ -163,10 +175,15 @@ def test_mech_t_ramp_is_refused_too():
 
 def test_migrate_rewrites_the_old_spellings():
     """The pre-14 form of a case migrates to a document that reads as the shipped one."""
-    old = _mode2(lambda s: re.sub(r"\[biot\]\nb = 0.5[^\n]*\n", "", s).replace(
-        "rho_s = ", "b = 0.5\nrho_s = ").replace("rho_f = ", "b = 0.5\nrho_f = ").replace(
-        'kind = "pressure"', 'type = "pressure"').replace("rise_time = 17280.0",
-                                                          "t_ramp = 17280.0"))
+    old = _mode2(
+        lambda s: (
+            re.sub(r"\[biot\]\nb = 0.5[^\n]*\n", "", s)
+            .replace("rho_s = ", "b = 0.5\nrho_s = ")
+            .replace("rho_f = ", "b = 0.5\nrho_f = ")
+            .replace('kind = "pressure"', 'type = "pressure"')
+            .replace("rise_time = 17280.0", "t_ramp = 17280.0")
+        )
+    )
     new, notes = migrate_text(old)
     assert len(notes) == 4, notes
     same(from_text(new, "m.toml").flow, from_text(_mode2(), "m.toml").flow)
@@ -174,8 +191,10 @@ def test_migrate_rewrites_the_old_spellings():
 
 
 # ------------------------------------------------------------------ no raw reads
-RAW = re.compile(r"\b(case|vcase|doc|sec|section|top)\.data\b|\.data\.get\(|"
-                 r"\[\"(mesh|mech|flow|coupling|post|case)\"\]\[")
+RAW = re.compile(
+    r"\b(case|vcase|doc|sec|section|top)\.data\b|\.data\.get\(|"
+    r"\[\"(mesh|mech|flow|coupling|post|case)\"\]\["
+)
 
 
 def test_no_raw_reads_of_case_tables_outside_the_case_package():

@@ -49,8 +49,14 @@ def run_case(tmp: Path, name: str, data: dict) -> tuple[Path, float]:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp / "cache"))
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH", "")]))
     t0 = time.perf_counter()
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(path), "--out", str(out)],
-                       cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(path), "--out", str(out)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     wall = time.perf_counter() - t0
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-3000:]
     assert "post: failed" not in p.stderr, p.stderr[-3000:]
@@ -58,8 +64,8 @@ def run_case(tmp: Path, name: str, data: dict) -> tuple[Path, float]:
 
 
 # ------------------------------------------------------------------ hollow cylinder
-CYL_D = (0.030, 0.060)   # aggregates [m] (shipped: 20-40 mm)
-CYL_P_TOL = 0.04         # max |p - Eq. 37| / p_i over the bins
+CYL_D = (0.030, 0.060)  # aggregates [m] (shipped: 20-40 mm)
+CYL_P_TOL = 0.04  # max |p - Eq. 37| / p_i over the bins
 
 
 @pytest.mark.slow
@@ -85,8 +91,10 @@ def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
     profile instead of the logarithmic one is 23.5 % off, a flow still in its
     transient or a bore load lost is off by tens of % up to 100 %.
     """
-    data = variant("hollow_cylinder", **{"biot.b": 0.5, "mesh.seed": 1,
-                                         "mech.material.alpha": 0.5454545454545454})
+    data = variant(
+        "hollow_cylinder",
+        **{"biot.b": 0.5, "mesh.seed": 1, "mech.material.alpha": 0.5454545454545454},
+    )
     data["mesh"]["aggregates"].update(d_min=CYL_D[0], d_max=CYL_D[1])
     data["coupling"].update(t_sim=1.0e-3, n_sync=10, n_output=2)
     data["case"]["name"] = "ci_hollow_cylinder"
@@ -107,8 +115,8 @@ def test_hollow_cylinder_steady_pressure_matches_eq37(tmp_path):
 
 
 # ------------------------------------------------------------------ hydraulic fracturing
-HF_D = (0.030, 0.060)    # aggregates [m] (shipped: 20-40 mm)
-HF_P_END = 12.0e6        # bore pressure at the shortened t_sim [Pa] (shipped: 24 MPa)
+HF_D = (0.030, 0.060)  # aggregates [m] (shipped: 20-40 mm)
+HF_P_END = 12.0e6  # bore pressure at the shortened t_sim [Pa] (shipped: 24 MPa)
 HF_BAND = (6.5e6, 10.5e6)  # failure bore pressure, b = 0.5 [Pa]
 
 
@@ -136,7 +144,7 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     data["mesh"]["aggregates"].update(d_min=HF_D[0], d_max=HF_D[1])
     c = data["coupling"]
     c.update(t_sim=c["t_sim"] * f, n_sync=round(c["n_sync"] * f), n_output=round(c["n_output"] * f))
-    ld, = data["mech"]["load"]
+    (ld,) = data["mech"]["load"]
     ld.update(value=HF_P_END, rise_time=ld["rise_time"] * f)
     bore = data["flow"]["bc"][0]
     assert bore["set"] == "inner"
@@ -145,8 +153,10 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     out, wall = run_case(tmp_path, "hydrofrac", data)
     e = json.loads((out / "errors.json").read_text())
     pk = e["peak"]
-    print(f"hydrofrac b=0.5: failure at {pk['pressure_Pa'] / 1e6:.2f} MPa "
-          f"(ran away {pk['ran_away']}), wall {wall:.1f} s")
+    print(
+        f"hydrofrac b=0.5: failure at {pk['pressure_Pa'] / 1e6:.2f} MPa "
+        f"(ran away {pk['ran_away']}), wall {wall:.1f} s"
+    )
     assert max(e["bore_pressure_Pa"]) == pytest.approx(HF_P_END, rel=1e-6)
     assert pk["ran_away"], pk
     assert HF_BAND[0] <= pk["pressure_Pa"] <= HF_BAND[1], pk

@@ -62,18 +62,21 @@ FLOW_MESH = prism_mesh_toml(size=(0.1, 0.1, 0.2), d_min=0.02)
 
 
 def flow_case(p_init=1e6):
-    return Case.from_text(FLOW_MESH + f"""
+    return Case.from_text(
+        FLOW_MESH
+        + f"""
 [coupling]
 t_sim = 1.0
 n_sync = 2
 [flow.initial]
 p = {p_init}
-{material_toml(b=0.5, K_f=float('inf'))}
+{material_toml(b=0.5, K_f=float("inf"))}
 [flow.time]
 n_substeps = 2
 [flow.solver]
 newton_rtol = 1e-12
-""")
+"""
+    )
 
 
 @pytest.fixture(scope="module")
@@ -82,9 +85,11 @@ def flow_mesh():
 
 
 def _peer_fields(mesh, rng, pa):
-    return {"crack_opening_normal": rng.uniform(0, 2e-5, mesh.facets.n),
-            "volumetric_strain": rng.uniform(-1e-4, 1e-4, mesh.tets.n),
-            "pressure_applied": pa}
+    return {
+        "crack_opening_normal": rng.uniform(0, 2e-5, mesh.facets.n),
+        "volumetric_strain": rng.uniform(-1e-4, 1e-4, mesh.tets.n),
+        "pressure_applied": pa,
+    }
 
 
 def test_flow_window_repeats_bit_identically(flow_mesh):
@@ -116,8 +121,7 @@ def test_fixed_stress_storage_closed_form(flow_mesh, beta):
     if beta:
         s.set_fixed_stress(beta)
     n = flow_mesh.tets.n
-    zero = {"crack_opening_normal": np.zeros(flow_mesh.facets.n),
-            "volumetric_strain": np.zeros(n)}
+    zero = {"crack_opening_normal": np.zeros(flow_mesh.facets.n), "volumetric_strain": np.zeros(n)}
     s.fields_in({**zero, "pressure_applied": np.full(n, p0)})
     s.advance_to(0.5)
     s.fields_in({**zero, "pressure_applied": np.full(n, p0 + dp_lag)})

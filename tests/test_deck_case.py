@@ -114,8 +114,9 @@ def test_from_deck_cli_writes_a_case_our_solvers_accept(deck_path, tmp_path, mon
 
     monkeypatch.setenv("MLDPM_CACHE", str(tmp_path / "cache"))
     out, case_path = tmp_path / "mesh.h5", tmp_path / "terzaghi.toml"
-    res = CliRunner().invoke(main, ["--from-deck", str(deck_path), "-o", str(out),
-                                    "--case-out", str(case_path), "-q"])
+    res = CliRunner().invoke(
+        main, ["--from-deck", str(deck_path), "-o", str(out), "--case-out", str(case_path), "-q"]
+    )
     assert res.exit_code == 0, res.output
     assert "top <- LeftNodes (loaded)" in res.output and "tets                 5710" in res.output
     case = Case.load(case_path)

@@ -73,7 +73,7 @@ def test_particles_malformed_line(terzaghi_copy):
 def test_inp_truncated_before_elements(terzaghi_copy):
     lines = terzaghi_copy.read_text().splitlines()
     n = _line_of(terzaghi_copy, "*Element, type=VU4")
-    terzaghi_copy.write_text("\n".join(lines[:n - 1]) + "\n")
+    terzaghi_copy.write_text("\n".join(lines[: n - 1]) + "\n")
     with pytest.raises(decks.DeckError) as e:
         decks.read_deck(terzaghi_copy)
     _raises_at(e, terzaghi_copy, n - 1, "expected *Element, type=VU4", "truncated")
@@ -179,7 +179,6 @@ def test_hydrofrac_deck_is_a_fragment():
     with pytest.raises(decks.DeckError) as e:
         decks.read_deck(p)
     _raises_at(e, p, 15, "expected an Abaqus keyword line", "inside a *PARAMETER block")
-
 
 
 def test_fragment_errors_in_delaunay_mode(tmp_path):

@@ -62,8 +62,14 @@ def test_terzaghi_counts_and_volume(terzaghi):
 
 def test_terzaghi_every_deck_set_is_a_boundary_set(terzaghi):
     deck, mesh = terzaghi
-    assert deck.set_names == {"top": "LeftNodes", "bottom": "RightNodes", "front": "BottomNodes",
-                              "back": "TopNodes", "left": "BackNodes", "right": "FrontNodes"}
+    assert deck.set_names == {
+        "top": "LeftNodes",
+        "bottom": "RightNodes",
+        "front": "BottomNodes",
+        "back": "TopNodes",
+        "left": "BackNodes",
+        "right": "FrontNodes",
+    }
     assert deck.axes == (0, 1, 2)
     assert set(decks.PRISM_SETS) <= set(mesh.face_sets)
     for name in decks.PRISM_SETS:
@@ -75,14 +81,21 @@ def test_terzaghi_every_deck_set_is_a_boundary_set(terzaghi):
     np.testing.assert_array_equal(covered, np.arange(mesh.boundary_faces.n))
     # our convention: left/right x = 0/Lx, front/back y, bottom/top z = 0/Lz
     x = mesh.particles.coords
-    for name, axis, at in (("left", 0, 0.0), ("right", 0, 0.1), ("front", 1, 0.0),
-                           ("back", 1, 0.1), ("bottom", 2, 0.0), ("top", 2, 0.5)):
+    for name, axis, at in (
+        ("left", 0, 0.0),
+        ("right", 0, 0.1),
+        ("front", 1, 0.0),
+        ("back", 1, 0.1),
+        ("bottom", 2, 0.0),
+        ("top", 2, 0.5),
+    ):
         np.testing.assert_allclose(x[mesh.node_sets[name], axis], at, rtol=0, atol=1e-15)
     # the deck loads "LeftNodes" (z = 500 mm), our "top", through 68 S3R skin triangles
     assert deck.loaded_set == "top" and mesh.metadata["loaded_set"] == "top"
     assert len(mesh.face_sets["top"]) == 68
-    np.testing.assert_allclose(mesh.boundary_faces.area[mesh.face_sets["top"]].sum(), 0.01,
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        mesh.boundary_faces.area[mesh.face_sets["top"]].sum(), 0.01, rtol=1e-12
+    )
     # flow deck: the drained (p = 1 MPa) face is the same set; the base is fixed in all dofs
     assert deck.flow.pressure_bcs == [("top", pytest.approx(1.0e6))]
     assert [d for s, d, _ in deck.fixed_dofs if s == "bottom"] == [1, 2, 3, 4, 5, 6]
@@ -119,7 +132,7 @@ def test_disk_inner_outer_recognised_and_volume_bound(disk):
     v = mesh.tets.volume.sum()
     assert lower <= v <= upper, (lower, v, upper)
     # and the bound is tight enough to mean something (0.5 % of the annulus)
-    assert (upper - lower) < 5e-3 * np.pi * (ro ** 2 - ri ** 2) * d
+    assert (upper - lower) < 5e-3 * np.pi * (ro**2 - ri**2) * d
 
 
 @pytest.fixture(scope="module")
@@ -141,8 +154,8 @@ def _polygonal_bounds(mesh, ri, ro, d):
         dth = np.abs(np.angle(np.exp(1j * (th[:, :, None] - th[:, None, :]))))
         return dth.max()
 
-    lower = np.pi * ((ro * np.cos(span("outer") / 2)) ** 2 - ri ** 2) * d
-    upper = np.pi * (ro ** 2 - (ri * np.cos(span("inner") / 2)) ** 2) * d
+    lower = np.pi * ((ro * np.cos(span("outer") / 2)) ** 2 - ri**2) * d
+    upper = np.pi * (ro**2 - (ri * np.cos(span("inner") / 2)) ** 2) * d
     return lower, upper
 
 
@@ -231,6 +244,5 @@ def test_schedule_values(terzaghi, disk):
     assert deck.flow.dt == pytest.approx(864.0) and deck.flow.period == pytest.approx(4.32e5)
     dd, _ = disk
     assert len(dd.exchange_times) == 198
-    np.testing.assert_allclose(dd.exchange_times, np.linspace(0.0, 450000.0, 200)[1:-1],
-                               rtol=1e-7)
+    np.testing.assert_allclose(dd.exchange_times, np.linspace(0.0, 450000.0, 200)[1:-1], rtol=1e-7)
     assert dd.material["k_time"] == pytest.approx(9.0e6)

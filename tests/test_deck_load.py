@@ -65,8 +65,9 @@ def terzaghi():
 
 
 def _pressure(name: str, p: float) -> LoadSpec:
-    return LoadSpec(name="p", kind="pressure", set=name, value=p, vector=np.zeros(3),
-                    history=History.constant())
+    return LoadSpec(
+        name="p", kind="pressure", set=name, value=p, vector=np.zeros(3), history=History.constant()
+    )
 
 
 def test_skin_is_the_loaded_face_and_our_load_its_consistent_load(terzaghi):
@@ -75,8 +76,9 @@ def test_skin_is_the_loaded_face_and_our_load_its_consistent_load(terzaghi):
         assert skin.shape == (n_tri, 3)
         bf = mesh.boundary_faces
         faces = mesh.face_sets[deck.loaded_set]
-        assert {tuple(sorted(t)) for t in skin.tolist()} == \
-               {tuple(sorted(t)) for t in bf.nodes[faces].tolist()}
+        assert {tuple(sorted(t)) for t in skin.tolist()} == {
+            tuple(sorted(t)) for t in bf.nodes[faces].tolist()
+        }
         # consistent nodal forces of the deck's load: *Dsload P on the skin's SPOS
         # face pushes against the S3R normal (x1 - x0) x (x2 - x0), A n / 3 per corner
         x = mesh.particles.coords[skin]
@@ -89,25 +91,34 @@ def test_skin_is_the_loaded_face_and_our_load_its_consistent_load(terzaghi):
         assert not f[:, 3:].any()
     _, mesh = terzaghi
     f = load_basis(mesh, _pressure("top", T_STAR))
-    np.testing.assert_allclose(f[:, :3].sum(axis=0), [0.0, 0.0, -T_STAR * AREA], rtol=1e-12,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        f[:, :3].sum(axis=0), [0.0, 0.0, -T_STAR * AREA], rtol=1e-12, atol=1e-9
+    )
 
 
 def _static_case(deck_path, platen: float | None) -> Case:
     """The Terzaghi mode-1 supports, b = 0, no flow: the top pressure t*, or
     (``platen``) a uniform prescribed u_z on the top nodes instead."""
-    load = ('[[mech.load]]\nname = "t_star"\nkind = "pressure"\nset = "top"\n'
-            f'value = {T_STAR!r}\nhistory = "ramp"\nrise_time = 1.0e-3\n')
+    load = (
+        '[[mech.load]]\nname = "t_star"\nkind = "pressure"\nset = "top"\n'
+        f'value = {T_STAR!r}\nhistory = "ramp"\nrise_time = 1.0e-3\n'
+    )
     if platen is not None:
-        load = ('[[mech.bc]]\nname = "platen"\nset = "top"\ncomponents = ["uz"]\n'
-                f'kind = "displacement"\nvalue = {platen!r}\nhistory = "ramp"\n'
-                'rise_time = 1.0e-3\n')
-    bcs = "".join(f'[[mech.bc]]\nname = "{s}"\nset = "{s}"\ncomponents = ["ux", "uy", "r"]\n'
-                  for s in ("left", "right", "front", "back", "top"))
-    text = (f'[case]\nname = "deck_static"\nmode = "mech"\n[mesh]\ndeck = "{deck_path}"\n'
-            f'[mech.material]\nrho_s = 2460.0\nE0 = {E0!r}\nalpha = {ALPHA!r}\n'
-            'elastic_only = true\n[mech.time]\nmass_damping = 1.6e4\n'
-            '[[mech.bc]]\nname = "base"\nset = "bottom"\ncomponents = ["all"]\n' + bcs + load)
+        load = (
+            '[[mech.bc]]\nname = "platen"\nset = "top"\ncomponents = ["uz"]\n'
+            f'kind = "displacement"\nvalue = {platen!r}\nhistory = "ramp"\n'
+            "rise_time = 1.0e-3\n"
+        )
+    bcs = "".join(
+        f'[[mech.bc]]\nname = "{s}"\nset = "{s}"\ncomponents = ["ux", "uy", "r"]\n'
+        for s in ("left", "right", "front", "back", "top")
+    )
+    text = (
+        f'[case]\nname = "deck_static"\nmode = "mech"\n[mesh]\ndeck = "{deck_path}"\n'
+        f"[mech.material]\nrho_s = 2460.0\nE0 = {E0!r}\nalpha = {ALPHA!r}\n"
+        "elastic_only = true\n[mech.time]\nmass_damping = 1.6e4\n"
+        '[[mech.bc]]\nname = "base"\nset = "bottom"\ncomponents = ["all"]\n' + bcs + load
+    )
     return Case.from_text(text)
 
 

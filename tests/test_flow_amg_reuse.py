@@ -89,7 +89,7 @@ def high_conductivity_region(A, rows, factor):
     extra = np.zeros(B.shape[0])
     np.add.at(extra, row_of[off], -(factor - 1.0) * B.data[off])  # off-diagonals are < 0
     B.data[off] *= factor
-    diag = (row_of == B.indices)
+    diag = row_of == B.indices
     B.data[diag] += extra[row_of[diag]]
     return B
 
@@ -105,8 +105,7 @@ def assert_solves(B, x, rhs):
 
 def test_galerkin_refresh_is_rap_and_still_solves(lattice):
     lat, where = lattice
-    s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"),
-                 lat.geometry)
+    s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"), lat.geometry)
     A = s.model.pattern.matrix(s.model._ws["data"]).copy().tocsr()
     lin = linalg.AMGCG(1e-10, 10_000)
     lin.setup(A)
@@ -120,20 +119,26 @@ def test_galerkin_refresh_is_rap_and_still_solves(lattice):
     assert (lin.n_builds, lin.n_refreshes) == (1, 1)
     lv = lin._ml.levels
     for fine, coarse in zip(lv[:-1], lv[1:], strict=True):
-        np.testing.assert_allclose(coarse.A.toarray(), (fine.R @ fine.A @ fine.P).toarray(),
-                                   rtol=1e-14, atol=0)
+        np.testing.assert_allclose(
+            coarse.A.toarray(), (fine.R @ fine.A @ fine.P).toarray(), rtol=1e-14, atol=0
+        )
     x = lin.solve(rhs)
     assert lin.n_builds == 2  # the refresh ran out of budget: built again, solved
     exact = spla.spsolve(B.tocsc(), rhs)
     assert_solves(B, x, rhs)
-    print("after the new region:", lin.stats(), "iterations", lin.last_iterations,
-          "max |x - LU| / max |LU|", np.abs(x - exact).max() / np.abs(exact).max())
+    print(
+        "after the new region:",
+        lin.stats(),
+        "iterations",
+        lin.last_iterations,
+        "max |x - LU| / max |LU|",
+        np.abs(x - exact).max() / np.abs(exact).max(),
+    )
 
 
 def test_kept_hierarchy_that_runs_out_is_refreshed_first(lattice):
     lat, where = lattice
-    s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"),
-                 lat.geometry)
+    s = run_flow(case(where).replace("values = [1e-6, 1e-4]", "values = [0.0, 0.0]"), lat.geometry)
     A = s.model.pattern.matrix(s.model._ws["data"]).copy().tocsr()
     lin = linalg.AMGCG(1e-10, 10_000)
     lin.setup(A)

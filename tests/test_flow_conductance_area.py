@@ -39,7 +39,9 @@ MESH = prism_mesh_toml(size=SIZE, d_min=0.02)
 
 
 def case_text(key: str, mesh_toml: str = MESH) -> str:
-    return mesh_toml + f"""
+    return (
+        mesh_toml
+        + f"""
 [coupling]
 t_sim = 1e15
 [flow]
@@ -47,14 +49,20 @@ t_sim = 1e15
 {material_toml(K_f=float("inf"))}
 {pressure_bcs({"bottom": P_STAR, "top": 0.0})}
 """
+    )
 
 
 @pytest.fixture(scope="module")
 def runs():
     mesh = build_mesh(Case.from_text(MESH))
-    return {name: run_flow(case_text(key), mesh) for name, key in (
-        ("omitted", ""), ("projected", 'conductance_area = "projected"'),
-        ("face", 'conductance_area = "face"'))}
+    return {
+        name: run_flow(case_text(key), mesh)
+        for name, key in (
+            ("omitted", ""),
+            ("projected", 'conductance_area = "projected"'),
+            ("face", 'conductance_area = "face"'),
+        )
+    }
 
 
 def flux_ratio(solver) -> float:
@@ -133,8 +141,10 @@ def test_orthogonal_flux_is_exact_for_a_linear_field(long_mesh):
 
     orth = balance(fl.face_area[inner] / d[inner])
     proj = balance(fl.area[inner] / fl.length[inner])
-    print(f"linear-field residual / sum |q|: orthogonal max {orth.max():.1e}, "
-          f"projected mean {proj.mean():.3f}")
+    print(
+        f"linear-field residual / sum |q|: orthogonal max {orth.max():.1e}, "
+        f"projected mean {proj.mean():.3f}"
+    )
     assert orth.max() < 1e-9
     assert proj.mean() > 0.05
 
@@ -144,12 +154,15 @@ def test_orthogonal_conducts_kappa_0(long_mesh):
     0.9993 of the continuum (the floor on 2 % of the elements and the boundary
     tets whose circumcentre lies beyond the face keep it from 1 exactly);
     asserted within 0.5 %. The paper's projected area: 0.904 (+- 0.01)."""
+
     def ratio(key):
         s = run_flow(case_text(key, LONG_MESH), long_mesh)
         q = s.boundary_fluxes()
         assert q["bottom"] == pytest.approx(-q["top"], rel=1e-8)
-        return abs(q["top"]) / (TABLE1["kappa_0"] / TABLE1["mu_f"] * P_STAR / LONG[2]
-                                * LONG[0] * LONG[1])
+        return abs(q["top"]) / (
+            TABLE1["kappa_0"] / TABLE1["mu_f"] * P_STAR / LONG[2] * LONG[0] * LONG[1]
+        )
+
     r_orth = ratio('conductance_area = "orthogonal"')
     r_proj = ratio("")
     print(f"prism 0.1 x 0.1 x 0.5 m: orthogonal {r_orth:.4f}, projected {r_proj:.4f}")
@@ -163,8 +176,10 @@ def test_structured_lattice_all_three_agree():
     pressures agree to round-off (rtol 1e-12)."""
     lat = structured_lattice(1, 1, 5, 0.1)
     text = case_text("{key}", "")
-    p = {k: run_flow(text.replace("{key}", f'conductance_area = "{k}"'), lat.geometry).p
-         for k in ("projected", "face", "orthogonal")}
+    p = {
+        k: run_flow(text.replace("{key}", f'conductance_area = "{k}"'), lat.geometry).p
+        for k in ("projected", "face", "orthogonal")
+    }
     np.testing.assert_allclose(p["orthogonal"], p["projected"], rtol=1e-12, atol=1e-6)
     np.testing.assert_allclose(p["face"], p["projected"], rtol=1e-12, atol=1e-6)
     assert 0.1 * P_STAR < p["projected"][2] < 0.9 * P_STAR  # a real gradient, not a constant
@@ -174,6 +189,7 @@ def test_orthogonal_without_tets_is_a_case_error():
     """A lattice given without its tets has no circumcentres: a clear error naming
     the key, before any step."""
     import dataclasses
+
     lat = structured_lattice(1, 1, 5, 0.1)
     geom = dataclasses.replace(lat.geometry, orthogonal_length=None)
     with pytest.raises(CaseError, match="conductance_area"):

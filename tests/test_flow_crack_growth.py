@@ -54,7 +54,9 @@ def solver(request, tmp_path_factory):
     mesh = build_mesh(Case.from_text(MESH))
     where = tmp_path_factory.mktemp("crack_growth") / "cracked.npy"
     np.save(where, np.arange(0, mesh.facets.n, 3))
-    text = MESH + f"""
+    text = (
+        MESH
+        + f"""
 [coupling]
 t_sim = {T}
 n_sync = 8
@@ -81,6 +83,7 @@ times = [0.0, {T / 4}, {T / 2}, {T}]
 values = [0.0, 0.0, {D_MAX if request.param == "grow_then_hold" else D_MAX / 3}, {D_MAX}]
 where = "{where}"
 """
+    )
     return run_flow(text, mesh)
 
 
@@ -88,8 +91,10 @@ def test_mass_balance_with_mm_cracks(solver):
     mb = solver.mass_balance()
     stored = abs(mb["storage_change"])
     rel = abs(mb["storage_change"] - mb["net_inflow"]) / stored
-    print(f"stored {stored:.4e} m^3, relative imbalance {rel:.2e}, bound "
-          f"{mb['tolerance'] / stored:.2e}, Newton max {solver.newton_max}, total {solver.newton_total}")
+    print(
+        f"stored {stored:.4e} m^3, relative imbalance {rel:.2e}, bound "
+        f"{mb['tolerance'] / stored:.2e}, Newton max {solver.newton_max}, total {solver.newton_total}"
+    )
     assert solver.kc.max() / (1.97e-20 * solver.geom.area.max()) > 1e10  # mm cracks are open
     assert rel < 1e-5
     assert mb["tolerance"] < 1e-3 * stored
@@ -114,7 +119,9 @@ def test_sealed_dilation_gives_the_undrained_suction(tmp_path, source):
     where = tmp_path / "cracked.npy"
     mesh = build_mesh(Case.from_text(MESH))
     np.save(where, np.arange(0, mesh.facets.n, 3))
-    text = MESH + f"""
+    text = (
+        MESH
+        + f"""
 [coupling]
 t_sim = 1.0
 n_sync = 1
@@ -130,6 +137,7 @@ times = [0.0, 1.0]
 values = [0.0, {d}]
 where = "{where}"
 """
+    )
     solver = run_flow(text, mesh)
     p = solver.p[: solver.geom.n_tets]
     print(f"{source}: p {p.min():.4e} .. {p.max():.4e} Pa")

@@ -58,8 +58,9 @@ def runs(tmp_path_factory):
     np.save(tmp / "opening.npy", opening)
     np.save(tmp / "crack.npy", crack)
     by_file = run_flow(case_text(f'kind = "file"\npath = "{tmp / "opening.npy"}"'), g)
-    by_where = run_flow(case_text(f'kind = "constant"\nvalue = {DELTA}\n'
-                                  f'where = "{tmp / "crack.npy"}"'), g)
+    by_where = run_flow(
+        case_text(f'kind = "constant"\nvalue = {DELTA}\nwhere = "{tmp / "crack.npy"}"'), g
+    )
     return lat, by_file, by_where
 
 

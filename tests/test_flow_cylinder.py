@@ -44,13 +44,16 @@ d_max = 0.05
 n_F = 0.5
 volume_fraction = 0.56
 """
-CASE = MESH + f"""
+CASE = (
+    MESH
+    + f"""
 [coupling]
 t_sim = 1e15
 [flow]
 {material_toml()}
 {pressure_bcs({"inner": P_I, "outer": 0.0})}
 """
+)
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +72,10 @@ def test_radial_pressure_matches_eq37(steady):
     rms = np.sqrt(np.mean((p - p_exact) ** 2)) / P_I
     _, mean_err, count = bin_profile(r, p - p_exact, np.linspace(R_I, R_O, 26))
     binned = np.abs(mean_err).max() / P_I
-    print(f"hollow cylinder: {r.size} tet points, RMS error {rms:.4%}, binned max {binned:.4%}, "
-          f"pointwise max {np.abs(p - p_exact).max() / P_I:.2%}")
+    print(
+        f"hollow cylinder: {r.size} tet points, RMS error {rms:.4%}, binned max {binned:.4%}, "
+        f"pointwise max {np.abs(p - p_exact).max() / P_I:.2%}"
+    )
     print("binned (p - p_exact)/p_i:", np.round(mean_err / P_I, 4))
     assert count.min() >= 100
     assert rms < 0.01
@@ -82,8 +87,10 @@ def test_steady_flow_rate(steady):
     q = solver.boundary_fluxes()
     q_exact = 2 * np.pi * TABLE1["kappa_0"] * D * P_I / (TABLE1["mu_f"] * np.log(R_O / R_I))
     ratio = -q["inner"] / q_exact
-    print(f"inflow {-q['inner']:.4e} m^3/s, outflow {q['outer']:.4e}, continuum {q_exact:.4e} "
-          f"(ratio {ratio:.3f})")
+    print(
+        f"inflow {-q['inner']:.4e} m^3/s, outflow {q['outer']:.4e}, continuum {q_exact:.4e} "
+        f"(ratio {ratio:.3f})"
+    )
     assert q["outer"] == pytest.approx(-q["inner"], rel=1e-8)
     assert q["top"] == 0.0 and q["bottom"] == 0.0
     assert 0.85 < ratio < 1.0

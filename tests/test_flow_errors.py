@@ -61,19 +61,29 @@ def test_negative_permeability_or_viscosity(geom, tmp_path, key, value):
 
 def test_unit_scale_mistake_is_named(geom, tmp_path):
     # viscosity in mPa s (0.89) is plausible; permeability in darcy-ish numbers is not
-    refuse(text(material_toml(kappa_0=2.0)), geom, tmp_path, "[flow.material] kappa_0",
-           "unit scale")
+    refuse(
+        text(material_toml(kappa_0=2.0)), geom, tmp_path, "[flow.material] kappa_0", "unit scale"
+    )
 
 
 def test_unknown_dirichlet_set(geom, tmp_path):
-    refuse(text(set_name="inlet"), geom, tmp_path, "[flow.bc[0]] set", "'inlet'",
-           "known sets: left, right")
+    refuse(
+        text(set_name="inlet"),
+        geom,
+        tmp_path,
+        "[flow.bc[0]] set",
+        "'inlet'",
+        "known sets: left, right",
+    )
 
 
 def test_unknown_set_caught_without_mesh():
     case = Case.from_text(prism_mesh_toml() + text(set_name="inner"), path="case.toml")
-    with pytest.raises(CaseError, match=r"\[flow.bc\[0\]\] set: face set 'inner' does not exist in "
-                                        r"a prism mesh; known sets: left"):
+    with pytest.raises(
+        CaseError,
+        match=r"\[flow.bc\[0\]\] set: face set 'inner' does not exist in "
+        r"a prism mesh; known sets: left",
+    ):
         validate_case(case)
 
 
@@ -81,15 +91,22 @@ def test_opening_file_of_wrong_length(geom, tmp_path):
     path = tmp_path / "opening.npy"
     np.save(path, np.zeros(geom.n_facets - 1))
     extra = f'[flow.mechanics.crack_opening_normal]\nkind = "file"\npath = "{path}"\n'
-    refuse(text(extra=extra), geom, tmp_path, "[flow.mechanics.crack_opening_normal] path",
-           f"({geom.n_facets - 1},)", f"({geom.n_facets},)", "one value per facet")
+    refuse(
+        text(extra=extra),
+        geom,
+        tmp_path,
+        "[flow.mechanics.crack_opening_normal] path",
+        f"({geom.n_facets - 1},)",
+        f"({geom.n_facets},)",
+        "one value per facet",
+    )
 
 
 def test_strain_file_missing(geom, tmp_path):
-    extra = ('[flow.mechanics.volumetric_strain]\nkind = "file"\n'
-             f'path = "{tmp_path / "nope.npy"}"\n')
-    refuse(text(extra=extra), geom, tmp_path, "[flow.mechanics.volumetric_strain] path",
-           "not found")
+    extra = f'[flow.mechanics.volumetric_strain]\nkind = "file"\npath = "{tmp_path / "nope.npy"}"\n'
+    refuse(
+        text(extra=extra), geom, tmp_path, "[flow.mechanics.volumetric_strain] path", "not found"
+    )
 
 
 MESH_TEXT = prism_mesh_toml(size=(0.1, 0.05, 0.05), d_min=0.01)
@@ -129,8 +146,10 @@ def test_cli_exits_3_before_any_step(mesh_file, tmp_path, capsys):
     path = tmp_path / "opening.npy"
     np.save(path, np.zeros(mesh.facets.n + 5))
     case_file = tmp_path / "case.toml"
-    case_file.write_text(mesh_text + text(
-        extra=f'[flow.mechanics.crack_opening_normal]\nkind = "file"\npath = "{path}"\n'))
+    case_file.write_text(
+        mesh_text
+        + text(extra=f'[flow.mechanics.crack_opening_normal]\nkind = "file"\npath = "{path}"\n')
+    )
     out = tmp_path / "out"
     code = run(str(case_file), str(mesh_path), str(out), None)
     err = capsys.readouterr().err

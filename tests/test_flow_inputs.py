@@ -48,8 +48,7 @@ value = 1e-9
 
 def make(tmp_path=None, extra: str = ""):
     lat = structured_lattice(4, 2, 2, 0.02)
-    case = Case.from_text(CASE.format(material=material_toml(b=0.5, kappa_0=1e-17),
-                                      extra=extra))
+    case = Case.from_text(CASE.format(material=material_toml(b=0.5, kappa_0=1e-17), extra=extra))
     return lat.geometry, FlowSolver(case, lat.geometry, tmp_path)
 
 
@@ -88,8 +87,10 @@ def test_received_fields_are_ramped_over_substeps():
 
 
 def test_prescribed_table_is_piecewise_linear():
-    extra = ('[flow.mechanics.volumetric_strain]\nkind = "table"\n'
-             'times = [0.0, 1000.0, 2000.0]\nvalues = [0.0, 1e-4, 0.0]\n')
+    extra = (
+        '[flow.mechanics.volumetric_strain]\nkind = "table"\n'
+        "times = [0.0, 1000.0, 2000.0]\nvalues = [0.0, 1e-4, 0.0]\n"
+    )
     g, solver = make(extra=extra)
     solver.initialize()
     seen = recording(solver)
@@ -103,8 +104,12 @@ def test_wrong_shapes_from_peer_are_refused():
     g, solver = make()
     solver.initialize()
     with pytest.raises(ValueError, match="crack_opening_normal"):
-        solver.fields_in({"crack_opening_normal": np.zeros(g.n_facets + 1),
-                          "volumetric_strain": np.zeros(g.n_tets)})
+        solver.fields_in(
+            {
+                "crack_opening_normal": np.zeros(g.n_facets + 1),
+                "volumetric_strain": np.zeros(g.n_tets),
+            }
+        )
 
 
 def test_outputs(tmp_path):

@@ -27,8 +27,10 @@ P_STAR = 1e6
 def case(linear: str, K_f: float, crack_where=None, delta_end: float = 0.0) -> str:
     cracks = ""
     if crack_where is not None:
-        cracks = (f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
-                  f'times = [0.0, 6e4]\nvalues = [1e-6, {delta_end}]\nwhere = "{crack_where}"\n')
+        cracks = (
+            f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
+            f'times = [0.0, 6e4]\nvalues = [1e-6, {delta_end}]\nwhere = "{crack_where}"\n'
+        )
     return f"""
 [coupling]
 t_sim = 6e4
@@ -80,8 +82,12 @@ def test_amg_keeps_its_hierarchy_while_it_works(tmp_path):
     np.save(where, crack_plane_facets(lat, 2, 4))
     small = run_flow(case("cg-amg", float("inf"), where, 1.2e-6), lat.geometry)
     big = run_flow(case("cg-amg", float("inf"), where, 1e-4), lat.geometry)
-    print("AMG set-ups: small opening change", small.model.linear.n_setups,
-          "large", big.model.linear.n_setups)
+    print(
+        "AMG set-ups: small opening change",
+        small.model.linear.n_setups,
+        "large",
+        big.model.linear.n_setups,
+    )
     assert small.model.linear.n_setups < 6
     assert big.model.linear.n_setups > small.model.linear.n_setups
 
@@ -89,6 +95,7 @@ def test_amg_keeps_its_hierarchy_while_it_works(tmp_path):
 def test_auto_choice():
     n = linalg.AUTO_DIRECT_MAX
     assert linalg.resolve_backend("auto", n) == "direct"
-    assert linalg.resolve_backend("auto", n + 1) == ("cg-jacobi" if linalg.pyamg is None
-                                                     else "cg-amg")
+    assert linalg.resolve_backend("auto", n + 1) == (
+        "cg-jacobi" if linalg.pyamg is None else "cg-amg"
+    )
     assert linalg.resolve_backend("cg-jacobi", 10) == "cg-jacobi"

@@ -48,7 +48,9 @@ T_END = 4e5
 
 
 def case_text(variant: str, cracks: str, rtol: float = 1e-8) -> str:
-    return MESH + f"""
+    return (
+        MESH
+        + f"""
 [coupling]
 t_sim = {T_END}
 n_sync = 8
@@ -77,6 +79,7 @@ times = [0.0, {T_END}]
 values = [0.0, 2e-5]
 {cracks}
 """
+    )
 
 
 @pytest.fixture(scope="module")
@@ -94,8 +97,10 @@ def crack_where(mesh, tmp_path_factory):
 def cracks_toml(cracked: bool, where) -> str:
     if not cracked:
         return ""
-    return (f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
-            f'times = [0.0, {T_END}]\nvalues = [0.0, 3e-5]\nwhere = "{where}"\n')
+    return (
+        f'[flow.mechanics.crack_opening_normal]\nkind = "table"\n'
+        f'times = [0.0, {T_END}]\nvalues = [0.0, 3e-5]\nwhere = "{where}"\n'
+    )
 
 
 @pytest.mark.parametrize("variant", ["full", "averaged"])
@@ -106,13 +111,16 @@ def test_storage_change_equals_net_inflow(mesh, crack_where, tmp_path, variant, 
     m = f["mass"]
     scale = np.abs(m["storage_change"]).max()
     imbalance = np.abs(m["storage_change"] - m["net_inflow"])
-    print(f"{variant}, cracked={cracked}: stored {m['storage_change']} m^3, relative imbalance "
-          f"{imbalance / scale}, Newton bound {m['tolerance'] / scale}")
+    print(
+        f"{variant}, cracked={cracked}: stored {m['storage_change']} m^3, relative imbalance "
+        f"{imbalance / scale}, Newton bound {m['tolerance'] / scale}"
+    )
     assert scale > 0 and np.all(imbalance <= m["tolerance"])
     assert np.all(m["tolerance"] < 1e-5 * scale)
     if variant == "full":
-        np.testing.assert_allclose(m["content_change"], m["storage_change"], rtol=1e-12,
-                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            m["content_change"], m["storage_change"], rtol=1e-12, atol=1e-12 * scale
+        )
     if cracked:
         assert solver.vc.sum() > 0 and solver.kc.max() > 0
         assert f["frames"]["element_permeability"][-1].max() > 1e-18 * 10
@@ -125,8 +133,10 @@ def test_tight_newton_conserves_to_round_off(mesh, crack_where, cracked):
     solver = run_flow(case_text("full", cracks_toml(cracked, crack_where), rtol=1e-13), mesh)
     mb = solver.mass_balance()
     rel = abs(mb["storage_change"] - mb["net_inflow"]) / abs(mb["storage_change"])
-    print(f"cracked={cracked}, newton_rtol 1e-13: relative imbalance {rel:.2e}, "
-          f"bound {mb['tolerance'] / abs(mb['storage_change']):.2e}")
+    print(
+        f"cracked={cracked}, newton_rtol 1e-13: relative imbalance {rel:.2e}, "
+        f"bound {mb['tolerance'] / abs(mb['storage_change']):.2e}"
+    )
     assert abs(mb["storage_change"] - mb["net_inflow"]) <= mb["tolerance"]
     assert rel < 1e-9
     area = solver.geom.face_area[solver.geom.set_elements("right")].sum()

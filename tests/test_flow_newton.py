@@ -43,8 +43,10 @@ newton_max_iter = 40
     solver = run_flow(text, lat.geometry)
     assert solver.last_newton.converged
     r = np.array(solver.last_newton.residuals)
-    print(f"jacobian = {jacobian}, K_f = {K_f:g}: ||R_k|| / ||R_0|| =",
-          np.array2string(r / r[0], precision=2))
+    print(
+        f"jacobian = {jacobian}, K_f = {K_f:g}: ||R_k|| / ||R_0|| =",
+        np.array2string(r / r[0], precision=2),
+    )
     return r / r[0]
 
 

@@ -62,8 +62,15 @@ def _params(variant="full", **opts):
 def _step(g, ops, p_old, ev_old, ev_new, boundary_layer=0):
     vc_old, _ = fa.crack_state(g, ops[0], 0, boundary_layer)
     vc_new, kc = fa.crack_state(g, ops[1], 0, boundary_layer)
-    return fa.StepInputs(p_old=p_old, ev_old=ev_old, ev_new=ev_new, vc_old=vc_old,
-                      vc_new=vc_new, crack_cond=kc, dt=3.0)
+    return fa.StepInputs(
+        p_old=p_old,
+        ev_old=ev_old,
+        ev_new=ev_new,
+        vc_old=vc_old,
+        vc_new=vc_new,
+        crack_cond=kc,
+        dt=3.0,
+    )
 
 
 def _run(variant, **opts):
@@ -102,8 +109,23 @@ def test_boundary_layer_drops_exactly_strain_and_crack_terms(variant):
     np.add.at(strain, n1, MAT["b"] * w * dev[n1] / step.dt)
 
     def fun(pp):
-        return ref.residual(g, pat.active, MAT, pp, step.p_old, step.ev_old, step.ev_new,
-                            vc_old, vc_new, kc, step.dt, variant) - strain
+        return (
+            ref.residual(
+                g,
+                pat.active,
+                MAT,
+                pp,
+                step.p_old,
+                step.ev_old,
+                step.ev_new,
+                vc_old,
+                vc_new,
+                kc,
+                step.dt,
+                variant,
+            )
+            - strain
+        )
 
     ref.assert_kernel_matches(out, pat, fun, p)
     # the option does change the rows of the boundary tets
@@ -148,18 +170,24 @@ def test_crack_storage_once_identity(variant):
     assert_allclose(out0["storage"] - out1["storage"], drop, rtol=0, atol=1e-12 * scale)
     assert np.abs(drop).max() > 1e-3 * scale
     free = pat.free_nodes
-    assert_allclose((out0["residual"] - out1["residual"])[free], drop[free] / step.dt, rtol=0,
-                    atol=1e-12 * np.abs(out0["residual"]).max())
+    assert_allclose(
+        (out0["residual"] - out1["residual"])[free],
+        drop[free] / step.dt,
+        rtol=0,
+        atol=1e-12 * np.abs(out0["residual"]).max(),
+    )
     assert np.array_equal(out0["data"], out1["data"])
 
 
 # ------------------------------------------------------------------ mass, defaults
 @pytest.mark.parametrize("boundary_layer,crack_storage", [(0, 0), (1, 0), (0, 1), (1, 1)])
 def test_stored_volume_is_the_change_of_fluid_content(boundary_layer, crack_storage):
-    g, pat, kp, step, p, out = _run("full", boundary_layer=boundary_layer,
-                                    crack_storage=crack_storage)
-    change = (fluid_content(g, kp, p, step.ev_new, step.vc_new)
-              - fluid_content(g, kp, step.p_old, step.ev_old, step.vc_old))
+    g, pat, kp, step, p, out = _run(
+        "full", boundary_layer=boundary_layer, crack_storage=crack_storage
+    )
+    change = fluid_content(g, kp, p, step.ev_new, step.vc_new) - fluid_content(
+        g, kp, step.p_old, step.ev_old, step.vc_old
+    )
     assert_allclose(out["storage"].sum(), change, rtol=1e-10)
 
 
@@ -181,20 +209,40 @@ def test_defaults_bit_identical_to_before(variant):
     kp = _params(variant)  # no option given
     vc_old, _ = fa.crack_state(g, ops[0])
     vc_new, kc = fa.crack_state(g, ops[1])
-    step = fa.StepInputs(p_old=p_old, ev_old=ev_old, ev_new=ev_new, vc_old=vc_old,
-                      vc_new=vc_new, crack_cond=kc, dt=3.0)
+    step = fa.StepInputs(
+        p_old=p_old,
+        ev_old=ev_old,
+        ev_new=ev_new,
+        vc_old=vc_old,
+        vc_new=vc_new,
+        crack_cond=kc,
+        dt=3.0,
+    )
     out = fa.assemble(g, pat, kp, step, p, symmetric=False)
-    contents = [fluid_content(g, kp, p, ev_new, vc_new),
-                fluid_content(g, kp, p_old, ev_old, vc_old)]
-    got = _digest(out["residual"], out["data"], out["flux"], out["storage"], out["magnitude"],
-                  vc_new, kc, np.array(contents))
+    contents = [
+        fluid_content(g, kp, p, ev_new, vc_new),
+        fluid_content(g, kp, p_old, ev_old, vc_old),
+    ]
+    got = _digest(
+        out["residual"],
+        out["data"],
+        out["flux"],
+        out["storage"],
+        out["magnitude"],
+        vc_new,
+        kc,
+        np.array(contents),
+    )
     assert got == GOLDEN[variant]
 
 
 # ------------------------------------------------------------------ case reader
 def _case(extra: str) -> Case:
-    text = open("cases/hydrofrac.toml").read().replace(
-        'conductance_area = "orthogonal"', 'conductance_area = "orthogonal"\n' + extra)
+    text = (
+        open("cases/hydrofrac.toml")
+        .read()
+        .replace('conductance_area = "orthogonal"', 'conductance_area = "orthogonal"\n' + extra)
+    )
     return Case.from_text(text, "opts.toml")
 
 

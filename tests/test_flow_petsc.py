@@ -39,24 +39,48 @@ N_CELLS = 12
 # petsc4py starts PETSc's MPI (OpenMPI here) when imported; the mechanics' tests
 # load mpi4py on another MPI (the mpich wheel) in this process, so everything
 # PETSc runs in child processes
-_CHECK = subprocess.run([sys.executable, "-c", "from flow_solver import petsc; "
-                         "ok, why = petsc.available(); print(why)"],
-                        capture_output=True, text=True, cwd=os.path.join(HERE, ".."))
-WHY = (_CHECK.stdout.strip() if _CHECK.returncode == 0
-       else f"checking petsc4py failed: {_CHECK.stderr.strip()[-300:]}")
+_CHECK = subprocess.run(
+    [
+        sys.executable,
+        "-c",
+        "from flow_solver import petsc; ok, why = petsc.available(); print(why)",
+    ],
+    capture_output=True,
+    text=True,
+    cwd=os.path.join(HERE, ".."),
+)
+WHY = (
+    _CHECK.stdout.strip()
+    if _CHECK.returncode == 0
+    else f"checking petsc4py failed: {_CHECK.stderr.strip()[-300:]}"
+)
 needs_petsc = pytest.mark.skipif(bool(WHY), reason=WHY)
 # OpenMPI refuses root without the OMPI_ALLOW_* (harmless elsewhere); ranks spin while
 # waiting (OMPI_MCA_mpi_yield_when_idle=1 made the 2-rank run 2.6x slower here, load 15)
-ENV = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
-           OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+ENV = dict(
+    os.environ,
+    OPENBLAS_NUM_THREADS="1",
+    OMP_NUM_THREADS="1",
+    OMPI_ALLOW_RUN_AS_ROOT="1",
+    OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+)
 
 
 def run_driver(tmp_path, launcher: list[str], petsc_options: str = "") -> tuple[np.ndarray, str]:
     out = tmp_path / "p.npy"
-    cmd = launcher + [sys.executable, DRIVER, "--linear", "petsc", "--n", str(N_CELLS),
-                      "--out", str(out)]
-    r = subprocess.run(cmd, env=dict(ENV, PETSC_OPTIONS=petsc_options), capture_output=True,
-                       text=True, timeout=600)
+    cmd = launcher + [
+        sys.executable,
+        DRIVER,
+        "--linear",
+        "petsc",
+        "--n",
+        str(N_CELLS),
+        "--out",
+        str(out),
+    ]
+    r = subprocess.run(
+        cmd, env=dict(ENV, PETSC_OPTIONS=petsc_options), capture_output=True, text=True, timeout=600
+    )
     print(shlex.join(cmd), "\n", r.stdout[-2000:], r.stderr[-2000:])
     assert r.returncode == 0, r.stderr[-2000:]
     return np.load(out), r.stdout
@@ -89,8 +113,12 @@ def test_serial_same_pressures(default_pressures, tmp_path, options):
 def test_two_ranks_same_pressures(default_pressures, tmp_path):
     launcher = subprocess.run(
         [sys.executable, "-c", "from flow_solver import petsc; print(*petsc.mpiexec())"],
-        env=ENV, capture_output=True, text=True, check=True,
-        cwd=os.path.join(HERE, "..")).stdout.split()
+        env=ENV,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=os.path.join(HERE, ".."),
+    ).stdout.split()
     p, stdout = run_driver(tmp_path, launcher + ["-n", "2"])
     assert "'ranks': 2" in stdout
     diff = np.abs(p - default_pressures).max()

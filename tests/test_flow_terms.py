@@ -44,8 +44,11 @@ def test_cubic_law_uniform_crack_is_parallel_plate():
     I = side_conductance(lf, 0.0, 0.0, delta, 0.0, 0.0)
     for g1 in (0.1, 0.5, 0.9):
         for mode in (SERIES_LENGTHS, SERIES_PAPER):
-            assert_allclose(crack_conductance_area(I, I, g1, 1 - g1, False, mode),
-                            lf * delta**3 / 12.0, rtol=1e-14)
+            assert_allclose(
+                crack_conductance_area(I, I, g1, 1 - g1, False, mode),
+                lf * delta**3 / 12.0,
+                rtol=1e-14,
+            )
 
 
 def test_cubic_law_series_weights_by_length():
@@ -67,8 +70,9 @@ def test_cubic_law_zero_opening_limits_are_exact(I1, I2):
 
 def test_cubic_law_boundary_layer_one_sided():
     I = 2e-15
-    assert_allclose(crack_conductance_area(I, 0.0, 1.0, 0.0, True, SERIES_LENGTHS), I / 12,
-                    rtol=1e-14)
+    assert_allclose(
+        crack_conductance_area(I, 0.0, 1.0, 0.0, True, SERIES_LENGTHS), I / 12, rtol=1e-14
+    )
     assert crack_conductance_area(0.0, 0.0, 1.0, 0.0, True, SERIES_LENGTHS) == 0.0
 
 
@@ -103,9 +107,15 @@ def _setup(seed, variant):
     assert_allclose(kc, rkc, rtol=1e-13, atol=1e-300)
     p_old = rng.uniform(0, 2e6, g.n_nodes)
     p = rng.uniform(0, 2e6, g.n_nodes)
-    step = StepInputs(p_old=p_old, ev_old=rng.normal(0, 1e-4, g.n_tets),
-                      ev_new=rng.normal(0, 1e-4, g.n_tets), vc_old=vc_old, vc_new=vc_new,
-                      crack_cond=kc, dt=3.0)
+    step = StepInputs(
+        p_old=p_old,
+        ev_old=rng.normal(0, 1e-4, g.n_tets),
+        ev_new=rng.normal(0, 1e-4, g.n_tets),
+        vc_old=vc_old,
+        vc_new=vc_new,
+        crack_cond=kc,
+        dt=3.0,
+    )
     return g, pat, kp, mat, step, p
 
 
@@ -115,8 +125,20 @@ def test_kernel_matches_naive_twin(variant):
     out = assemble(g, pat, kp, step, p, symmetric=False)
 
     def fun(pp):
-        return ref.residual(g, pat.active, mat, pp, step.p_old, step.ev_old, step.ev_new,
-                            step.vc_old, step.vc_new, step.crack_cond, step.dt, variant)
+        return ref.residual(
+            g,
+            pat.active,
+            mat,
+            pp,
+            step.p_old,
+            step.ev_old,
+            step.ev_new,
+            step.vc_old,
+            step.vc_new,
+            step.crack_cond,
+            step.dt,
+            variant,
+        )
 
     ref.assert_kernel_matches(out, pat, fun, p)
     # the symmetric (Picard-in-density) matrix is symmetric

@@ -52,7 +52,9 @@ TAUS = np.array([0.025, 0.05, 0.1, 0.2])
 
 
 def terzaghi_case(n_steps: int, material: str, mesh: str = "") -> str:
-    return mesh + f"""
+    return (
+        mesh
+        + f"""
 [coupling]
 t_sim = {0.2 * T_REF}
 n_sync = {n_steps}
@@ -64,14 +66,19 @@ set = "left"
 kind = "pressure"
 value = {P_STAR}
 """
+    )
 
 
 def profile_errors(solver, frames, scale: float = 1.0) -> np.ndarray:
     """RMS of (p - p* F_1) / p* over the tet points at each of TAUS."""
     g = solver.geom
     chi = g.node_coords[: g.n_tets, 0] / L
-    return np.array([np.sqrt(np.mean((p[: g.n_tets] / P_STAR - terzaghi_F1(chi, tau * scale))
-                                     ** 2)) for p, tau in zip(frames, TAUS, strict=True)])
+    return np.array(
+        [
+            np.sqrt(np.mean((p[: g.n_tets] / P_STAR - terzaghi_F1(chi, tau * scale)) ** 2))
+            for p, tau in zip(frames, TAUS, strict=True)
+        ]
+    )
 
 
 def run_recording(text: str, mesh):
@@ -104,7 +111,8 @@ def test_structured_prism_converges_second_order():
     for m in (1, 2, 4):
         lat = structured_lattice(5 * m, m, m, 0.1 / m)
         solver, frames = run_recording(
-            terzaghi_case(20 * m * m, material_toml(K_f=float("inf"))), lat.geometry)
+            terzaghi_case(20 * m * m, material_toml(K_f=float("inf"))), lat.geometry
+        )
         hs.append(0.1 / m)
         errs.append(profile_errors(solver, frames).max())
     rate = fitted_rate(hs, errs)
@@ -116,13 +124,16 @@ def test_structured_prism_converges_second_order():
 
 def apparent_permeability(d_min: float, mesh) -> float:
     """kappa_app / kappa_0 from the steady flow between left (p*) and right (0)."""
-    text = prism_mesh_toml(d_min=d_min) + f"""
+    text = (
+        prism_mesh_toml(d_min=d_min)
+        + f"""
 [coupling]
 t_sim = 1e15
 [flow]
 {material_toml(K_f=float("inf"))}
 {pressure_bcs({"left": P_STAR, "right": 0.0})}
 """
+    )
     solver = run_flow(text, mesh)
     q = solver.boundary_fluxes()
     q_exact = TABLE1["kappa_0"] / TABLE1["mu_f"] * P_STAR / L * 0.1 * 0.1
@@ -146,12 +157,16 @@ def ldpm_runs(ldpm_meshes):
         k_app = apparent_permeability(d, mesh)
         solver, frames = run_recording(
             terzaghi_case(int(round(160 * 0.02 / d)), material_toml(), prism_mesh_toml(d_min=d)),
-            mesh)
-        out.append((d, k_app, profile_errors(solver, frames),
-                    profile_errors(solver, frames, scale=k_app)))
+            mesh,
+        )
+        out.append(
+            (d, k_app, profile_errors(solver, frames), profile_errors(solver, frames, scale=k_app))
+        )
     for d, k, e_nom, e_app in out:
-        print(f"d_min {d}: kappa_app/kappa_0 = {k:.4f}; RMS error vs nominal c "
-              f"{np.round(e_nom, 4)}, vs apparent c {np.round(e_app, 4)}")
+        print(
+            f"d_min {d}: kappa_app/kappa_0 = {k:.4f}; RMS error vs nominal c "
+            f"{np.round(e_nom, 4)}, vs apparent c {np.round(e_app, 4)}"
+        )
     return out
 
 
@@ -174,15 +189,18 @@ def test_ldpm_prism_error_falls_with_refinement(ldpm_runs):
 def test_ldpm_prism_orthogonal_flux_converges_to_nominal(ldpm_meshes):
     err = []
     for d in D_MINS:
-        text = terzaghi_case(int(round(160 * 0.02 / d)),
-                             'conductance_area = "orthogonal"\n' + material_toml(),
-                             prism_mesh_toml(d_min=d))
+        text = terzaghi_case(
+            int(round(160 * 0.02 / d)),
+            'conductance_area = "orthogonal"\n' + material_toml(),
+            prism_mesh_toml(d_min=d),
+        )
         solver, frames = run_recording(text, ldpm_meshes[d])
         err.append(profile_errors(solver, frames).max())
     err = np.array(err)
     rate = fitted_rate(np.array(D_MINS), err)
-    print(f"LDPM prism, orthogonal flux, nominal c: max RMS error {np.round(err, 5)}, "
-          f"rate {rate:.2f}")
+    print(
+        f"LDPM prism, orthogonal flux, nominal c: max RMS error {np.round(err, 5)}, rate {rate:.2f}"
+    )
     assert np.all(np.diff(err) < 0)
     assert err[-1] < 0.01
     assert rate >= 1.0

@@ -19,8 +19,14 @@ from coupler_cli import cli
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(HERE)]))
-FAKES = ["--mech-module", "fake_solvers.mech", "--flow-module", "fake_solvers.flow",
-         "--pythonpath", str(HERE)]
+FAKES = [
+    "--mech-module",
+    "fake_solvers.mech",
+    "--flow-module",
+    "fake_solvers.flow",
+    "--pythonpath",
+    str(HERE),
+]
 CASE = "[case]\nname = 'disk'\n[coupling]\nt_sim = 1.0\nn_sync = 4\n[fake]\n"
 
 
@@ -49,8 +55,11 @@ def test_run_with_enospc_everywhere_ends_cleanly(tmp_path, monkeypatch, capsys):
     from mldpm_case import Case
 
     out = tmp_path / "out"
-    rc = cli.run_case(Case.from_text(CASE, str(tmp_path / "disk.toml")), out,
-                      {"mech": "fake_solvers.mech", "flow": "fake_solvers.flow"})
+    rc = cli.run_case(
+        Case.from_text(CASE, str(tmp_path / "disk.toml")),
+        out,
+        {"mech": "fake_solvers.mech", "flow": "fake_solvers.flow"},
+    )
     assert rc == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err and "Traceback" not in err
@@ -60,8 +69,11 @@ def test_run_with_enospc_everywhere_ends_cleanly(tmp_path, monkeypatch, capsys):
 def _mount_tmpfs(where: Path, size: str) -> bool:
     where.mkdir()
     try:
-        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
-                           capture_output=True, timeout=10)
+        r = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(where)],
+            capture_output=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return False
     return r.returncode == 0
@@ -85,8 +97,13 @@ def test_mldpm_run_on_a_full_tmpfs(tmp_path, free):
         case = tmp_path / "disk.toml"
         case.write_text(CASE)
         out = small / "out"
-        p = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out),
-                            *FAKES], env=ENV, capture_output=True, text=True, timeout=120)
+        p = subprocess.run(
+            [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out), *FAKES],
+            env=ENV,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert p.returncode != 0
         # the orchestrator itself never ends in a traceback (a child's may be quoted)
         assert "coupler_cli/cli.py" not in p.stderr, p.stderr
@@ -98,12 +115,14 @@ def test_mldpm_run_on_a_full_tmpfs(tmp_path, free):
         subprocess.run(["umount", "-l", str(small)], capture_output=True, timeout=10)
 
 
-MECH_CASE = """
+MECH_CASE = (
+    """
 [case]
 name = "full"
 mode = "mech"
-""" + prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02,
-                      volume_fraction=0.4) + """
+"""
+    + prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02, volume_fraction=0.4)
+    + """
 [mech.material]
 rho_s = 2400.0
 E0 = 3.0e10
@@ -119,6 +138,7 @@ t_sim = 1.0e-4
 n_sync = 20
 n_output = 20
 """
+)
 
 
 @pytest.mark.parametrize("size", ["200k", "1m"])
@@ -135,9 +155,13 @@ def test_mech_solver_on_a_full_disk_exits_cleanly(tmp_path, size):
         case = tmp_path / "mech.toml"
         case.write_text(MECH_CASE)
         env = dict(ENV, MLDPM_CACHE=str(tmp_path / "cache"))
-        p = subprocess.run([sys.executable, "-m", "mech_solver", str(case), "--out",
-                            str(small / "out")], env=env, capture_output=True, text=True,
-                           timeout=180)
+        p = subprocess.run(
+            [sys.executable, "-m", "mech_solver", str(case), "--out", str(small / "out")],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert p.returncode == 1, (p.returncode, p.stderr[-2000:])
         assert "no space left on device while writing results" in p.stderr
     finally:

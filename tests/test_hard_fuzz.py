@@ -39,8 +39,12 @@ DEMO = Case.load(REPO / "cases" / "demo.toml")
 EXAMPLES = int(os.environ.get("MLDPM_FUZZ_EXAMPLES", "300"))
 #: outcomes of the property being run ("clean error", "accepted"), reported by _run
 TALLY: collections.Counter = collections.Counter()
-FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None,
-                suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 
 
 def _leaves(node, path=()):
@@ -57,12 +61,19 @@ def _leaves(node, path=()):
 
 PATHS = list(_leaves(DEMO.data))
 scalars = st.one_of(
-    st.floats(allow_nan=True, allow_infinity=True), st.integers(-2**63, 2**63 - 1),
-    st.booleans(), st.text(max_size=12),
-    st.sampled_from([0.0, -1.0, 1e6, 1e-6, 1e300, float("nan"), 2**63 - 1, "", "ramp"]))
-values = st.recursive(scalars, lambda inner: st.one_of(
-    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
-    max_leaves=6)
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(-(2**63), 2**63 - 1),
+    st.booleans(),
+    st.text(max_size=12),
+    st.sampled_from([0.0, -1.0, 1e6, 1e-6, 1e300, float("nan"), 2**63 - 1, "", "ramp"]),
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(
+        st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
 
 
 def _has_nan(v) -> bool:
@@ -142,9 +153,18 @@ def _frame(msg) -> bytes:
 
 VALID = [
     _frame(wire.Message("hello", 0, 0.0, meta={"role": "mech", "n": 3})),
-    _frame(wire.Message("fields", 4, 0.25, fields={
-        "p": np.arange(5.0), "w": np.ones((2, 3), dtype=np.float32),
-        "ids": np.arange(3, dtype=np.int64)})),
+    _frame(
+        wire.Message(
+            "fields",
+            4,
+            0.25,
+            fields={
+                "p": np.arange(5.0),
+                "w": np.ones((2, 3), dtype=np.float32),
+                "ids": np.arange(3, dtype=np.int64),
+            },
+        )
+    ),
     _frame(wire.Message("heartbeat")),
     _frame(wire.Message("abort", 2, 1.0, meta={"error": "x"})),
 ]
@@ -177,17 +197,28 @@ def damaged_frame(frame, flips, cut):
 
 headers = st.dictionaries(
     st.sampled_from(["v", "type", "step", "time", "meta", "arrays", "x"]),
-    st.one_of(scalars, st.lists(st.lists(st.one_of(scalars, st.lists(st.integers(-3, 2**40),
-                                                                    max_size=3)),
-                                         max_size=5), max_size=3),
-              st.dictionaries(st.text(max_size=4), scalars, max_size=3)),
-    max_size=7)
+    st.one_of(
+        scalars,
+        st.lists(
+            st.lists(st.one_of(scalars, st.lists(st.integers(-3, 2**40), max_size=3)), max_size=5),
+            max_size=3,
+        ),
+        st.dictionaries(st.text(max_size=4), scalars, max_size=3),
+    ),
+    max_size=7,
+)
 
 
 def hostile_header(header, payload):
     """A well-framed msgpack header of hostile content: ProtocolError or a message."""
-    base = {"v": wire.PROTOCOL_VERSION, "type": "fields", "step": 1, "time": 0.0, "meta": {},
-            "arrays": []}
+    base = {
+        "v": wire.PROTOCOL_VERSION,
+        "type": "fields",
+        "step": 1,
+        "time": 0.0,
+        "meta": {},
+        "arrays": [],
+    }
     base.update(header)
     raw = msgpack.packb(base, use_bin_type=True)
     frame = wire.PREFIX.pack(wire.MAGIC, len(raw), len(payload)) + raw + payload
@@ -202,10 +233,14 @@ def random_frame(raw):
 PROPERTIES = {
     "mutated_case": (mutated_case, (mutants,)),
     "arbitrary_text": (arbitrary_text, (st.text(max_size=200),)),
-    "damaged_frame": (damaged_frame, (
-        st.sampled_from(VALID),
-        st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), max_size=6),
-        st.integers(-50, 50))),
+    "damaged_frame": (
+        damaged_frame,
+        (
+            st.sampled_from(VALID),
+            st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), max_size=6),
+            st.integers(-50, 50),
+        ),
+    ),
     "hostile_header": (hostile_header, (headers, st.binary(max_size=64))),
     "random_frame": (random_frame, (st.binary(max_size=300),)),
 }
@@ -219,8 +254,10 @@ def _run(name: str, n: int) -> None:
     settings(FUZZ, max_examples=n)(given(*strategies)(fn))()
     dt = time.perf_counter() - t0
     total = sum(TALLY.values())
-    print(f"fuzz {name}: {total} examples: {TALLY['clean error']} clean errors, "
-          f"{TALLY['accepted']} accepted, 0 other; {total / dt:.0f} examples/s")
+    print(
+        f"fuzz {name}: {total} examples: {TALLY['clean error']} clean errors, "
+        f"{TALLY['accepted']} accepted, 0 other; {total / dt:.0f} examples/s"
+    )
 
 
 @pytest.mark.parametrize("name", PROPERTIES)

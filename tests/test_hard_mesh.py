@@ -42,6 +42,7 @@ def _every_dataset(path):
 def _scale(name, factor):
     def edit(h5):
         h5[name][...] = h5[name][()] * factor
+
     return edit
 
 
@@ -49,8 +50,9 @@ def _zero_block(name):
     def edit(h5):
         a = h5[name][()]
         n = a.shape[0]
-        a[n // 3: n // 3 + max(1, n // 10)] = 0
+        a[n // 3 : n // 3 + max(1, n // 10)] = 0
         h5[name][...] = a
+
     return edit
 
 
@@ -75,12 +77,15 @@ def test_every_dataset_is_covered(mesh, tmp_path):
         assert f"/{name} does not match its checksum" in str(info.value)
 
 
-@pytest.mark.parametrize("edit, dataset", [
-    (_scale("facets/projected_area", 10.0), "/facets/projected_area"),
-    (_scale("flow/face_area", 10.0), "/flow/face_area"),
-    (_zero_block("facets/normal"), "/facets/normal"),
-    (_zero_block("flow/volume"), "/flow/volume"),
-])
+@pytest.mark.parametrize(
+    "edit, dataset",
+    [
+        (_scale("facets/projected_area", 10.0), "/facets/projected_area"),
+        (_scale("flow/face_area", 10.0), "/flow/face_area"),
+        (_zero_block("facets/normal"), "/facets/normal"),
+        (_zero_block("flow/volume"), "/flow/volume"),
+    ],
+)
 def test_user_given_damaged_file_is_an_error_naming_the_dataset(mesh, tmp_path, edit, dataset):
     path = write_mesh(mesh, tmp_path / "mesh.h5")
     with h5py.File(path, "r+") as h5:
@@ -110,9 +115,22 @@ def test_mldpm_mech_with_a_damaged_mesh_names_it(mesh, tmp_path):
     case = tmp_path / "case.toml"
     demo = (REPO / "cases" / "demo.toml").read_text()
     case.write_text(demo)
-    p = subprocess.run([sys.executable, "-m", "mech_solver", str(case), "--mesh", str(path),
-                        "--out", str(tmp_path / "out")], capture_output=True, text=True,
-                       timeout=120, cwd=REPO)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mech_solver",
+            str(case),
+            "--mesh",
+            str(path),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO,
+    )
     assert p.returncode == 3, p.stderr
     assert "/flow/face_area does not match its checksum" in p.stderr
     assert "Traceback" not in p.stderr

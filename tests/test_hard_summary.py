@@ -38,14 +38,19 @@ def _fakes_importable(monkeypatch):
 def _failing_mesh(exc):
     def mesh_for_case(case, *args, **kwargs):
         raise exc
+
     return mesh_for_case
 
 
-@pytest.mark.parametrize("exc, code", [
-    (CaseError("[mesh] d_min: placement got stuck"), EXIT_CASE),
-    (MemoryError(), EXIT_FAILED),
-    (KeyboardInterrupt(), EXIT_INTERRUPT),
-], ids=["case-error", "memory-error", "ctrl-c"])
+@pytest.mark.parametrize(
+    "exc, code",
+    [
+        (CaseError("[mesh] d_min: placement got stuck"), EXIT_CASE),
+        (MemoryError(), EXIT_FAILED),
+        (KeyboardInterrupt(), EXIT_INTERRUPT),
+    ],
+    ids=["case-error", "memory-error", "ctrl-c"],
+)
 def test_mesh_phase_failure_is_not_ok_in_summary(tmp_path, monkeypatch, capsys, exc, code):
     import mesh_gen.cache
 
@@ -67,8 +72,9 @@ def test_a_bug_while_meshing_is_raised_and_recorded(tmp_path, monkeypatch):
     """A bug keeps its traceback, but the summary still says the run failed."""
     import mesh_gen.cache
 
-    monkeypatch.setattr(mesh_gen.cache, "mesh_for_case",
-                        _failing_mesh(RuntimeError("a bug in the generator")))
+    monkeypatch.setattr(
+        mesh_gen.cache, "mesh_for_case", _failing_mesh(RuntimeError("a bug in the generator"))
+    )
     out = tmp_path / "out"
     with pytest.raises(RuntimeError):
         cli.run_case(Case.from_text(CASE, str(tmp_path / "hard.toml")), out, MODULES)
@@ -85,9 +91,20 @@ def test_mesh_phase_failure_through_main_has_no_traceback(tmp_path, monkeypatch,
     case = tmp_path / "hard.toml"
     case.write_text(CASE)
     out = tmp_path / "out"
-    monkeypatch.setattr(sys, "argv", ["mldpm-run", str(case), "--out", str(out),
-                                      "--mech-module", MODULES["mech"],
-                                      "--flow-module", MODULES["flow"]])
+    monkeypatch.setattr(
+        sys,
+        "argv",
+        [
+            "mldpm-run",
+            str(case),
+            "--out",
+            str(out),
+            "--mech-module",
+            MODULES["mech"],
+            "--flow-module",
+            MODULES["flow"],
+        ],
+    )
     with pytest.raises(SystemExit) as ex:
         cli.main()
     assert ex.value.code == EXIT_FAILED

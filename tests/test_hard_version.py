@@ -17,8 +17,9 @@ from mldpm_case import Case
 
 def test_a_changed_copy_has_another_source_digest(tmp_path):
     for pkg in version.PACKAGES:
-        shutil.copytree(version._REPO / pkg, tmp_path / pkg,
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(
+            version._REPO / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__")
+        )
     same = version.source_digest(tmp_path)
     assert same == version.source_digest()
     f = tmp_path / "flow_solver" / "solver.py"
@@ -42,7 +43,10 @@ def test_git_commit_marks_local_changes():
     commit = version.git_commit()
     if not commit:  # not a git checkout (an installed copy): nothing to mark
         return
-    dirty = subprocess.run(["git", "-C", str(version._REPO), "status", "--porcelain",
-                            "--untracked-files=no"], capture_output=True, text=True).stdout
+    dirty = subprocess.run(
+        ["git", "-C", str(version._REPO), "status", "--porcelain", "--untracked-files=no"],
+        capture_output=True,
+        text=True,
+    ).stdout
     assert commit.endswith("-dirty") == bool(dirty.strip())
     assert len(commit.split("-")[0]) == 40

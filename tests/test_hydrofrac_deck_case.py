@@ -75,6 +75,7 @@ def test_options_sweep_varies_only_the_options(deck):
         out = cfg.coupling.output_times
         assert out.size == 16 and cfg.coupling.t_sim == 4e-3
         np.testing.assert_array_equal(out, deck.coupling.output_times[:16])
-        np.testing.assert_array_equal(cfg.coupling.sync_times,
-                                      deck.coupling.sync_times[: cfg.coupling.sync_times.size])
+        np.testing.assert_array_equal(
+            cfg.coupling.sync_times, deck.coupling.sync_times[: cfg.coupling.sync_times.size]
+        )
     assert len(seen) == 12

@@ -49,8 +49,10 @@ def import_graph() -> dict[str, set[str]]:
                     up = here.split(".")
                     up = up[: len(up) - (node.level - 1)]
                     base = ".".join(up + ([base] if base else []))
-                names = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
-                         for a in node.names]
+                names = [
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
+                    for a in node.names
+                ]
             for n in names:
                 t = _target(n, modules)
                 if t is not None and t != mod:

@@ -31,7 +31,9 @@ from mldpm_case import Case
 def toy_case(n_sync=10, scheme="jacobi", b=0.5, extra=""):
     return Case.from_text(
         f"[coupling]\nt_sim = 2.0\nn_sync = {n_sync}\nscheme = '{scheme}'\n"
-        f"[fake]\nb = {b}\nnsub = {max(2000 // n_sync, 1)}\n{extra}", "toy.toml")
+        f"[fake]\nb = {b}\nnsub = {max(2000 // n_sync, 1)}\n{extra}",
+        "toy.toml",
+    )
 
 
 def run_pair(case_mech, case_flow=None, chan_wrap=None):
@@ -101,13 +103,19 @@ def test_gauss_seidel_flow_sees_current_mechanics():
         np.testing.assert_allclose(solvers["flow"].e_in, 0.1 * t_seen, rtol=1e-14)
 
 
-@pytest.mark.parametrize("extra_flow, case_flow_text, match", [
-    ("fingerprint_flow = 'other-mesh'\n", None,
-     r"mesh_fingerprint: mech has 'fake-mesh-1', flow has 'other-mesh'"),
-    ("n_tets_flow = 11\n", None, r"counts.tets: mech has 10, flow has 11"),
-    ("", "k_time = 2.0", r"k_time: mech has 1.0, flow has 2.0"),
-    ("", "scheme_gs", r"scheme: mech has 'jacobi', flow has 'gauss-seidel'"),
-])
+@pytest.mark.parametrize(
+    "extra_flow, case_flow_text, match",
+    [
+        (
+            "fingerprint_flow = 'other-mesh'\n",
+            None,
+            r"mesh_fingerprint: mech has 'fake-mesh-1', flow has 'other-mesh'",
+        ),
+        ("n_tets_flow = 11\n", None, r"counts.tets: mech has 10, flow has 11"),
+        ("", "k_time = 2.0", r"k_time: mech has 1.0, flow has 2.0"),
+        ("", "scheme_gs", r"scheme: mech has 'jacobi', flow has 'gauss-seidel'"),
+    ],
+)
 def test_handshake_refuses_with_what_differs(extra_flow, case_flow_text, match):
     cm = toy_case(4)
     if case_flow_text == "scheme_gs":
@@ -121,6 +129,7 @@ def test_handshake_refuses_with_what_differs(extra_flow, case_flow_text, match):
         assert isinstance(out[role], (HandshakeMismatch, PeerAborted)), out[role]
     assert isinstance(out["mech"], HandshakeMismatch)
     import re
+
     assert re.search(match, str(out["mech"])), str(out["mech"])
 
 
@@ -147,14 +156,18 @@ class _Tamper:
         self.inner.send(msg, wait)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"step": 3}, r"flow: step number disagrees: expected 2, got 3 from mech"),
-    ({"time": 0.77}, r"flow: time disagrees at sync point 2: expected t = 1.0 s, got 0.77 s"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"step": 3}, r"flow: step number disagrees: expected 2, got 3 from mech"),
+        ({"time": 0.77}, r"flow: time disagrees at sync point 2: expected t = 1.0 s, got 0.77 s"),
+    ],
+)
 def test_disagreeing_step_or_time_refused(kw, match):
     _, out = run_pair(toy_case(4), chan_wrap=lambda m, f: (_Tamper(m, 2, **kw), f))
     assert isinstance(out["flow"], ProtocolError)
     import re
+
     assert re.search(match, str(out["flow"])), str(out["flow"])
     assert isinstance(out["mech"], PeerAborted)
     assert "step number" in str(out["mech"]) or "time disagrees" in str(out["mech"])
@@ -176,5 +189,7 @@ def test_wrong_field_shape_refused():
 
     _, out = run_pair(toy_case(4), chan_wrap=lambda m, f: (m, Short(f, 1)))
     assert isinstance(out["mech"], ProtocolError)
-    assert "field 'pressure' from flow at sync point 1: expected float64 of shape (10,), " \
-           "got float64 of shape (9,)" in str(out["mech"])
+    assert (
+        "field 'pressure' from flow at sync point 1: expected float64 of shape (10,), "
+        "got float64 of shape (9,)" in str(out["mech"])
+    )

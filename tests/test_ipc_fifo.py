@@ -44,9 +44,24 @@ def fifo_dir():
 
 def peer(fifo_dir, *args, io=10.0, hb=0.2, open_=10.0):
     return subprocess.Popen(
-        [sys.executable, "-m", "fake_solvers.peer", str(fifo_dir), "flow", *map(str, args),
-         "--io", str(io), "--hb", str(hb), "--open", str(open_)],
-        env=ENV, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "fake_solvers.peer",
+            str(fifo_dir),
+            "flow",
+            *map(str, args),
+            "--io",
+            str(io),
+            "--hb",
+            str(hb),
+            "--open",
+            str(open_),
+        ],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def test_private_dir_and_fifo_modes(fifo_dir):
@@ -64,8 +79,10 @@ def test_jacobi_50MB_both_ways_no_deadlock(fifo_dir):
     ch = FifoChannel(fifo_dir, "mech", Timeouts(open=10, io=10, heartbeat=0.2)).open()
     t0 = time.monotonic()
     for k in range(2):
-        ch.send(Message("fields", k, float(k), {"x": np.arange(n, dtype=np.float64) + k + 1000}),
-                wait=False)
+        ch.send(
+            Message("fields", k, float(k), {"x": np.arange(n, dtype=np.float64) + k + 1000}),
+            wait=False,
+        )
         msg = ch.recv(timeout=20)
         ch.wait_sent()
         assert msg.step == k
@@ -79,8 +96,11 @@ def test_jacobi_50MB_both_ways_no_deadlock(fifo_dir):
 def test_peer_that_never_starts_times_out(fifo_dir):
     ch = FifoChannel(fifo_dir, "mech", Timeouts(open=1.0, io=3.0, heartbeat=0.5))
     t0 = time.monotonic()
-    with pytest.raises(IpcTimeout, match=r"the flow solver did not open its end of .* within "
-                                         r"1 s \(timeouts.open\)"):
+    with pytest.raises(
+        IpcTimeout,
+        match=r"the flow solver did not open its end of .* within "
+        r"1 s \(timeouts.open\)",
+    ):
         ch.open()
     assert 0.9 < time.monotonic() - t0 < 5.0
 
@@ -137,17 +157,24 @@ def _raw_peer(fifo_dir, tmp_path, data: bytes):
 
 def _frame(header: dict, payload: bytes = b"") -> bytes:
     import msgpack
+
     h = msgpack.packb(header, use_bin_type=True)
     return wire.PREFIX.pack(wire.MAGIC, len(h), len(payload)) + h + payload
 
 
-@pytest.mark.parametrize("kind, match", [
-    ("magic", r"expected magic b'MLDP', got b'GET '"),
-    ("oversized", r"oversized frame: payload of 1000000000000 bytes exceeds the limit of "
-                  r"1048576 bytes"),
-    ("version", r"wrong protocol version: expected 1, got 2"),
-    ("dtype", r"dtype expected one of .*, got '\|O'"),
-])
+@pytest.mark.parametrize(
+    "kind, match",
+    [
+        ("magic", r"expected magic b'MLDP', got b'GET '"),
+        (
+            "oversized",
+            r"oversized frame: payload of 1000000000000 bytes exceeds the limit of "
+            r"1048576 bytes",
+        ),
+        ("version", r"wrong protocol version: expected 1, got 2"),
+        ("dtype", r"dtype expected one of .*, got '\|O'"),
+    ],
+)
 def test_bad_frames_from_a_real_process_refused(fifo_dir, tmp_path, kind, match):
     good = {"v": 1, "type": "fields", "step": 0, "time": 0.0, "meta": {}, "arrays": []}
     data = {
@@ -157,8 +184,7 @@ def test_bad_frames_from_a_real_process_refused(fifo_dir, tmp_path, kind, match)
         "dtype": _frame({**good, "arrays": [["x", "|O", [1], 8]]}, b"\0" * 8),
     }[kind]
     p = _raw_peer(fifo_dir, tmp_path, data)
-    ch = FifoChannel(fifo_dir, "mech", Timeouts(open=10, io=10, heartbeat=0.2),
-                     max_payload=1 << 20)
+    ch = FifoChannel(fifo_dir, "mech", Timeouts(open=10, io=10, heartbeat=0.2), max_payload=1 << 20)
     try:
         with pytest.raises(ProtocolError, match=match):
             ch.open()  # the reader may see the bad frame already while connecting
@@ -169,9 +195,11 @@ def test_bad_frames_from_a_real_process_refused(fifo_dir, tmp_path, kind, match)
 
 
 def test_abort_message_carries_the_error(fifo_dir):
-    code = ("import sys; from ipc.channel import FifoChannel; from ipc.schedule import Timeouts;"
-            f"c = FifoChannel({str(fifo_dir)!r}, 'flow', Timeouts(10, 10, 0.2)).open();"
-            "c.abort('ValueError: Newton did not converge at t=3 s')")
+    code = (
+        "import sys; from ipc.channel import FifoChannel; from ipc.schedule import Timeouts;"
+        f"c = FifoChannel({str(fifo_dir)!r}, 'flow', Timeouts(10, 10, 0.2)).open();"
+        "c.abort('ValueError: Newton did not converge at t=3 s')"
+    )
     p = subprocess.Popen([sys.executable, "-c", code], env=ENV)
     ch = FifoChannel(fifo_dir, "mech", Timeouts(open=10, io=10, heartbeat=0.2))
     # on a loaded machine the abort may already be there when open() returns
@@ -196,10 +224,13 @@ def test_writing_to_dead_peer_is_lost_peer_not_hang(fifo_dir):
     assert EXIT_LOST_PEER != EXIT_PROTOCOL  # distinct codes (scripts rely on it)
 
 
-@pytest.mark.parametrize("spoil, match", [
-    ("mode", r"FIFO mode 0o644 lets others in; expected 0600"),
-    ("file", r"expected a FIFO, found another kind of file"),
-])
+@pytest.mark.parametrize(
+    "spoil, match",
+    [
+        ("mode", r"FIFO mode 0o644 lets others in; expected 0600"),
+        ("file", r"expected a FIFO, found another kind of file"),
+    ],
+)
 def test_fifo_that_others_can_open_is_refused(fifo_dir, spoil, match):
     """A FIFO readable by others, or a regular file in its place, is refused
     before anything is opened (the private-directory rule of docs/ipc.md)."""

@@ -71,8 +71,7 @@ def test_fixed_stress_jacobi_is_stable_and_first_order():
     assert e10 < 1e-2 and e40 < e10 / 2.5, (e10, e40)
 
 
-@pytest.mark.parametrize("acc, max_mean", [("constant", 60.0), ("aitken", 6.0),
-                                           ("iqn-ils", 6.0)])
+@pytest.mark.parametrize("acc, max_mean", [("constant", 60.0), ("aitken", 6.0), ("iqn-ils", 6.0)])
 def test_implicit_converges_with_every_acceleration(acc, max_mean):
     err, out = run(20, "implicit", f"acceleration = '{acc}'\ntol = 1e-5\nmax_iterations = 100\n")
     st = out["flow"]["coupling"]
@@ -85,8 +84,13 @@ def test_implicit_converges_with_every_acceleration(acc, max_mean):
 def test_implicit_max_iterations_warns_or_stops():
     err, out = run(10, "implicit", "acceleration = 'constant'\nmax_iterations = 2\n")
     assert out["flow"]["coupling"]["windows_not_converged"] == 10
-    solvers, res = run_pair(case(10, "implicit", "acceleration = 'constant'\nmax_iterations = 2\n"
-                                                 "on_max_iterations = 'error'\n"))
+    solvers, res = run_pair(
+        case(
+            10,
+            "implicit",
+            "acceleration = 'constant'\nmax_iterations = 2\non_max_iterations = 'error'\n",
+        )
+    )
     assert "not converged after 2 iterations" in str(res["flow"])
     assert isinstance(res["mech"], BaseException)
 
@@ -99,6 +103,7 @@ def test_implicit_keys_are_refused_for_explicit_schemes():
 
 
 def test_handshake_compares_the_coupling_settings():
-    solvers, out = run_pair(case(10, "implicit", "tol = 1e-4\n"),
-                            case(10, "implicit", "tol = 1e-5\n"))
+    solvers, out = run_pair(
+        case(10, "implicit", "tol = 1e-4\n"), case(10, "implicit", "tol = 1e-5\n")
+    )
     assert "coupling.iteration.tol: mech has 0.0001, flow has 1e-05" in str(out["mech"])

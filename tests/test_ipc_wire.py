@@ -21,17 +21,27 @@ def _frame(header: dict, payload: bytes = b"") -> bytes:
 
 
 def _header(**kw):
-    h = {"v": wire.PROTOCOL_VERSION, "type": "fields", "step": 3, "time": 0.5, "meta": {},
-         "arrays": []}
+    h = {
+        "v": wire.PROTOCOL_VERSION,
+        "type": "fields",
+        "step": 3,
+        "time": 0.5,
+        "meta": {},
+        "arrays": [],
+    }
     h.update(kw)
     return h
 
 
 def test_round_trip_is_bit_exact():
     rng = np.random.default_rng(0)
-    f = {"pressure": rng.normal(size=1000), "ids": np.arange(7, dtype=np.int64),
-         "mask": np.array([True, False]), "m": rng.normal(size=(3, 4)).astype(np.float32),
-         "empty": np.zeros(0)}
+    f = {
+        "pressure": rng.normal(size=1000),
+        "ids": np.arange(7, dtype=np.int64),
+        "mask": np.array([True, False]),
+        "m": rng.normal(size=(3, 4)).astype(np.float32),
+        "empty": np.zeros(0),
+    }
     msg = wire.decode_bytes(wire.encode_bytes(Message("fields", 4, 0.25, f, {"a": [1, 2]})))
     assert (msg.type, msg.step, msg.time, msg.meta) == ("fields", 4, 0.25, {"a": [1, 2]})
     for k, v in f.items():
@@ -61,8 +71,11 @@ def test_bad_magic():
 
 def test_oversized_frame_refused_before_allocation():
     prefix = wire.PREFIX.pack(wire.MAGIC, 10, 1 << 40)
-    with pytest.raises(ProtocolError, match=r"oversized frame: payload of 1099511627776 bytes "
-                                            r"exceeds the limit of 1000 bytes"):
+    with pytest.raises(
+        ProtocolError,
+        match=r"oversized frame: payload of 1099511627776 bytes "
+        r"exceeds the limit of 1000 bytes",
+    ):
         wire.parse_prefix(prefix, max_payload=1000)
 
 
@@ -91,12 +104,15 @@ def test_ext_types_refused():
         wire.decode_bytes(frame)
 
 
-@pytest.mark.parametrize("descr, match", [
-    (["x", "|O", [2], 16], r"dtype expected one of .*, got '\|O'"),
-    (["x", "<f8", [3], 16], r"byte count expected 24 for shape \(3,\) <f8, got 16"),
-    (["x", "<f8", [-1], 8], r"shape expected non-negative ints"),
-    (["x", "<f8"], r"array descriptor expected"),
-])
+@pytest.mark.parametrize(
+    "descr, match",
+    [
+        (["x", "|O", [2], 16], r"dtype expected one of .*, got '\|O'"),
+        (["x", "<f8", [3], 16], r"byte count expected 24 for shape \(3,\) <f8, got 16"),
+        (["x", "<f8", [-1], 8], r"shape expected non-negative ints"),
+        (["x", "<f8"], r"array descriptor expected"),
+    ],
+)
 def test_bad_array_descriptors(descr, match):
     with pytest.raises(ProtocolError, match=match):
         wire.decode_bytes(_frame(_header(arrays=[descr]), b"\0" * 16))
@@ -113,11 +129,14 @@ def test_truncated_frame():
         wire.decode_bytes(frame[:-3])
 
 
-@pytest.mark.parametrize("field, value, match", [
-    ("type", "gossip", "message type expected one of"),
-    ("step", "3", "step expected an int"),
-    ("time", float("nan"), "time expected a finite number"),
-])
+@pytest.mark.parametrize(
+    "field, value, match",
+    [
+        ("type", "gossip", "message type expected one of"),
+        ("step", "3", "step expected an int"),
+        ("time", float("nan"), "time expected a finite number"),
+    ],
+)
 def test_bad_header_fields(field, value, match):
     with pytest.raises(ProtocolError, match=match):
         wire.decode_bytes(_frame(_header(**{field: value})))

@@ -26,9 +26,11 @@ def _package(root: Path) -> dict[str, Path]:
     (root / "loop.py").write_text("def loop(): pass\n")
     (root / "law" / "__init__.py").write_text("")
     (root / "law" / "kernel.py").write_text("def law(): return 1\n")
-    return {"top": root / "__pycache__" / "loop.loop-1.py311.nbi",
-            "sub": root / "law" / "__pycache__" / "kernel.law-1.py311.nbi",
-            "data": root / "law" / "__pycache__" / "kernel.law-1.py311.1.nbc"}
+    return {
+        "top": root / "__pycache__" / "loop.loop-1.py311.nbi",
+        "sub": root / "law" / "__pycache__" / "kernel.law-1.py311.nbi",
+        "data": root / "law" / "__pycache__" / "kernel.law-1.py311.1.nbc",
+    }
 
 
 def _touch(files):
@@ -40,11 +42,11 @@ def test_an_edit_in_a_subpackage_drops_every_cache_index(tmp_path, monkeypatch):
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     files = _package(tmp_path / "pkg")
     _touch(files)
-    assert refresh_stale_caches(tmp_path / "pkg")            # no stamp yet: drop once
+    assert refresh_stale_caches(tmp_path / "pkg")  # no stamp yet: drop once
     assert not files["top"].exists() and not files["sub"].exists()
-    assert files["data"].exists()                            # only the index goes
+    assert files["data"].exists()  # only the index goes
     _touch(files)
-    assert not refresh_stale_caches(tmp_path / "pkg")        # unchanged sources: keep
+    assert not refresh_stale_caches(tmp_path / "pkg")  # unchanged sources: keep
     assert files["top"].exists() and files["sub"].exists()
     (tmp_path / "pkg" / "law" / "kernel.py").write_text("def law(): return 2\n")
     assert refresh_stale_caches(tmp_path / "pkg")
@@ -68,10 +70,16 @@ def test_solver_flags_come_from_the_one_module(module):
     import importlib
 
     cfg = importlib.import_module(module)
-    names = {"mech_solver.config": ("NJIT_PARALLEL", "NJIT_SERIAL", "LAW_NJIT"),
-             "flow_solver.config": ("NJIT",)}[module]
+    names = {
+        "mech_solver.config": ("NJIT_PARALLEL", "NJIT_SERIAL", "LAW_NJIT"),
+        "flow_solver.config": ("NJIT",),
+    }[module]
     for name in names:
-        assert getattr(cfg, name) in (jit.MECH_NJIT_PARALLEL, jit.MECH_NJIT_SERIAL,
-                                      jit.LAW_NJIT, jit.FLOW_NJIT)
+        assert getattr(cfg, name) in (
+            jit.MECH_NJIT_PARALLEL,
+            jit.MECH_NJIT_SERIAL,
+            jit.LAW_NJIT,
+            jit.FLOW_NJIT,
+        )
         assert getattr(cfg, name)["cache"] is True
-    assert jit.LAW_NJIT.get("fastmath", False) is False     # the law is never fastmath
+    assert jit.LAW_NJIT.get("fastmath", False) is False  # the law is never fastmath

@@ -35,8 +35,7 @@ from mesh_gen.build import build_mesh
 from mesh_gen.io import write_mesh
 from mldpm_case import Case, CaseError
 
-MESH = prism_mesh_toml((0.05, 0.05, 0.05), seed=5, d_min=0.008, d_max=0.014,
-                       volume_fraction=0.45)
+MESH = prism_mesh_toml((0.05, 0.05, 0.05), seed=5, d_min=0.008, d_max=0.014, volume_fraction=0.45)
 
 GOOD = """
 [mech.material]
@@ -72,13 +71,16 @@ def _case(text, path="case.toml"):
     return Case.from_text(MESH + text, path)
 
 
-@pytest.mark.parametrize("edit, key", [
-    (("E0 = 3.0e10\n", ""), "E0"),                              # missing material parameter
-    (("sigma_t = 4.0e6\n", ""), "sigma_t"),                     # fracture parameter missing
-    (("E0 = 3.0e10", "E0 = -3.0e10"), "E0"),                    # negative modulus
-    (("alpha = 0.3", "alpha = -0.3"), "alpha"),
-    (("rise_time = 1.0e-5", "rise_time = 1.0e-5\nmagnitude = 2"), "magnitude"),  # unknown key
-])
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (("E0 = 3.0e10\n", ""), "E0"),  # missing material parameter
+        (("sigma_t = 4.0e6\n", ""), "sigma_t"),  # fracture parameter missing
+        (("E0 = 3.0e10", "E0 = -3.0e10"), "E0"),  # negative modulus
+        (("alpha = 0.3", "alpha = -0.3"), "alpha"),
+        (("rise_time = 1.0e-5", "rise_time = 1.0e-5\nmagnitude = 2"), "magnitude"),  # unknown key
+    ],
+)
 def test_bad_material_or_key_names_the_key(edit, key):
     text = GOOD.replace(*edit)
     with pytest.raises(CaseError) as exc:
@@ -87,10 +89,13 @@ def test_bad_material_or_key_names_the_key(edit, key):
     assert "bad.toml" in msg and key in msg, msg
 
 
-@pytest.mark.parametrize("edit, key, what", [
-    (('set = "bottom"', 'set = "bottm"'), "[mech.bc[0]] set", "bottm"),
-    (('set = "top"', 'set = "lid"'), "[mech.load[0]] set", "lid"),
-])
+@pytest.mark.parametrize(
+    "edit, key, what",
+    [
+        (('set = "bottom"', 'set = "bottm"'), "[mech.bc[0]] set", "bottm"),
+        (('set = "top"', 'set = "lid"'), "[mech.load[0]] set", "lid"),
+    ],
+)
 def test_unknown_set_name(mesh, edit, key, what):
     with pytest.raises(CaseError) as exc:
         validate_case(_case(GOOD.replace(*edit), "bad.toml"), mesh)
@@ -125,7 +130,7 @@ def test_forced_unstable_dt_is_caught_during_the_run(mesh):
     ok.initialize()
     ok.state.u[:, :3] = np.random.default_rng(0).normal(scale=1e-9, size=(mesh.particles.n, 3))
     ok.advance_to(2000 * ok.dt)
-    e = ok.state.energies                    # bounded: energy conserved to 1%
+    e = ok.state.energies  # bounded: energy conserved to 1%
     assert np.isfinite(ok.state.u).all() and e.kinetic <= e.external
     assert abs(e.kinetic + e.internal - e.external) < 0.01 * e.external
 
@@ -140,7 +145,10 @@ def test_cli_bad_case_writes_nothing(mesh, tmp_path):
 
 
 def test_pressure_and_body_force_resultants(mesh):
-    s = read_settings(_case(GOOD + """
+    s = read_settings(
+        _case(
+            GOOD
+            + """
 [[mech.load]]
 kind = "body"
 vector = [0.0, 0.0, -23544.0]
@@ -148,7 +156,9 @@ vector = [0.0, 0.0, -23544.0]
 kind = "traction"
 set = "right"
 vector = [0.0, 2.0e4, 0.0]
-"""))
+"""
+        )
+    )
     p, body, trac = (load_basis(mesh, ld) for ld in s.loads)
     area = 0.05 * 0.05
     assert np.allclose(p[:, :3].sum(axis=0), [0.0, 0.0, -1.0e5 * area], rtol=0, atol=1e-9)
@@ -171,25 +181,41 @@ def test_cli_standalone_run_and_results_layout(mesh, tmp_path, capfd):
     with h5py.File(out / "mech.h5") as h5:
         n_p, n_t, n_f = mesh.particles.n, mesh.tets.n, mesh.facets.n
         assert h5["time"][:].tolist() == pytest.approx([1.0e-5, 2.0e-5])
-        shapes = {"mesh/coords": (n_p, 3), "mesh/tets": (n_t, 4),
-                  "particles/displacement": (2, n_p, 3), "particles/rotation": (2, n_p, 3),
-                  "facets/strain": (2, n_f, 3), "facets/traction": (2, n_f, 3),
-                  "facets/crack_opening": (2, n_f, 3), "facets/damage": (2, n_f),
-                  "tets/volumetric_strain": (2, n_t), "tets/pressure": (2, n_t),
-                  "reactions/base": (2, 6), "energy/external": (2,), "energy/kinetic": (2,)}
+        shapes = {
+            "mesh/coords": (n_p, 3),
+            "mesh/tets": (n_t, 4),
+            "particles/displacement": (2, n_p, 3),
+            "particles/rotation": (2, n_p, 3),
+            "facets/strain": (2, n_f, 3),
+            "facets/traction": (2, n_f, 3),
+            "facets/crack_opening": (2, n_f, 3),
+            "facets/damage": (2, n_f),
+            "tets/volumetric_strain": (2, n_t),
+            "tets/pressure": (2, n_t),
+            "reactions/base": (2, 6),
+            "energy/external": (2,),
+            "energy/kinetic": (2,),
+        }
         for name, shape in shapes.items():
             assert h5[name].shape == shape, name
         # the top is pushed down; the base carries the load upwards once it arrives
         assert h5["particles/displacement"][-1, mesh.node_sets["top"], 2].mean() < 0.0
-        assert h5.attrs["dt"] <= h5.attrs["dt_stable"] and "[mech.material]" in h5.attrs["case_text"]
+        assert (
+            h5.attrs["dt"] <= h5.attrs["dt_stable"] and "[mech.material]" in h5.attrs["case_text"]
+        )
         assert h5.attrs["summary_steps"] == result["solver"]["steps"]
     xdmf = (out / "mech.xdmf").read_text()
-    assert xdmf.count("<Grid Name=\"frame") == 2 and "mech.h5:/particles/displacement" in xdmf
+    assert xdmf.count('<Grid Name="frame') == 2 and "mech.h5:/particles/displacement" in xdmf
 
 
-@pytest.mark.parametrize("hist", [
-    "history = \"constant\"", "history = \"ramp\"\nrise_time = 2.0",
-    "history = \"table\"\ntimes = [0.5, 1.0, 3.0]\nvalues = [1.0, -2.0, 4.0]"])
+@pytest.mark.parametrize(
+    "hist",
+    [
+        'history = "constant"',
+        'history = "ramp"\nrise_time = 2.0',
+        'history = "table"\ntimes = [0.5, 1.0, 3.0]\nvalues = [1.0, -2.0, 4.0]',
+    ],
+)
 def test_history_tables_match_scalar_evaluation(hist):
     """The per-block tables (value_at, rate_at, integral_at) equal the scalar rules exactly."""
     from mldpm_case.history import read_multiplier as read_history
@@ -199,4 +225,5 @@ def test_history_tables_match_scalar_evaluation(hist):
     t = np.linspace(-1.0, 5.0, 601)
     for vec, one in ((h.value_at, h.value), (h.rate_at, h.rate), (h.integral_at, h.integral)):
         assert np.array_equal(vec(t), [one(x) for x in t]) or np.allclose(
-            vec(t), [one(x) for x in t], rtol=0, atol=1e-14)
+            vec(t), [one(x) for x in t], rtol=0, atol=1e-14
+        )

@@ -46,9 +46,23 @@ from mesh_gen.tessellation import mesh_from_nodes
 
 #: E0 3e10 Pa, sigma_c0 60 MPa (e_c0 = 0.002, e_c1 = 0.008), H_c0 = 0.1 E0: the boundary
 #: reaches about 360 MPa at -5 % with a slope of at most 0.46 E0 (elastic branch unused)
-MAT = MaterialParams(rho_s=2400.0, E0=3.0e10, alpha=0.25, sigma_t=3.0e6, l_t=0.1, r_st=2.7,
-                     sigma_c0=6.0e7, H_c0=0.1, H_c1=0.05, kappa_c0=4.0, kappa_c1=1.0,
-                     kappa_c2=5.0, kappa_c3=0.1, k_d=1.0, beta=0.0)
+MAT = MaterialParams(
+    rho_s=2400.0,
+    E0=3.0e10,
+    alpha=0.25,
+    sigma_t=3.0e6,
+    l_t=0.1,
+    r_st=2.7,
+    sigma_c0=6.0e7,
+    H_c0=0.1,
+    H_c1=0.05,
+    kappa_c0=4.0,
+    kappa_c1=1.0,
+    kappa_c2=5.0,
+    kappa_c3=0.1,
+    k_d=1.0,
+    beta=0.0,
+)
 E_FINAL = -0.05
 N_STEPS = 2000
 
@@ -60,9 +74,11 @@ def boundary(x: np.ndarray) -> np.ndarray:
     ec1 = MAT.kappa_c0 * ec0
     Hc = MAT.H_c0 * E0
     sc1 = MAT.sigma_c0 + (ec1 - ec0) * Hc
-    return np.where(x <= ec0, MAT.sigma_c0,
-                    np.where(x <= ec1, MAT.sigma_c0 + (x - ec0) * Hc,
-                             sc1 * np.exp((x - ec1) * Hc / sc1)))
+    return np.where(
+        x <= ec0,
+        MAT.sigma_c0,
+        np.where(x <= ec1, MAT.sigma_c0 + (x - ec0) * Hc, sc1 * np.exp((x - ec1) * Hc / sc1)),
+    )
 
 
 def closed_form(e: np.ndarray, current_volume: bool = True) -> np.ndarray:
@@ -73,8 +89,9 @@ def closed_form(e: np.ndarray, current_volume: bool = True) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def tet():
-    x = np.array([[0.0, 0.0, 0.0], [0.012, 0.001, 0.0], [0.002, 0.011, 0.001],
-                  [0.001, 0.002, 0.013]])
+    x = np.array(
+        [[0.0, 0.0, 0.0], [0.012, 0.001, 0.0], [0.002, 0.011, 0.001], [0.001, 0.002, 0.013]]
+    )
     return mesh_from_nodes(x, np.full(4, 0.004))
 
 

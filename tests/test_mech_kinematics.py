@@ -99,12 +99,17 @@ def test_elastic_forces_match_twin(mesh, scatter):
     got = np.empty((mesh.particles.n, 6))
     fs.forces(dof, got)
     f = mesh.facets
-    want = elastic_particle_forces(*_twin_args(mesh), f.projected_area, mat.E0,
-                                   mat.alpha * mat.E0, dof)
+    want = elastic_particle_forces(
+        *_twin_args(mesh), f.projected_area, mat.E0, mat.alpha * mat.E0, dof
+    )
     assert_allclose(got, want, rtol=0, atol=1e-11 * np.abs(want).max())
     # the history-free elastic kernel (stable-step estimate) agrees too
-    assert_allclose(fs.elastic_forces(dof, mat.E0, mat.alpha * mat.E0), want, rtol=0,
-                    atol=1e-11 * np.abs(want).max())
+    assert_allclose(
+        fs.elastic_forces(dof, mat.E0, mat.alpha * mat.E0),
+        want,
+        rtol=0,
+        atol=1e-11 * np.abs(want).max(),
+    )
 
 
 def test_biot_forces_match_twin(mesh):
@@ -114,8 +119,9 @@ def test_biot_forces_match_twin(mesh):
     got = fs.pressure_forces(p, 0.7)
     f = mesh.facets
     zero = np.zeros((mesh.particles.n, 6))
-    want = elastic_particle_forces(*_twin_args(mesh), f.projected_area, 0.0, 0.0, zero,
-                                   pressure=p, biot=0.7)
+    want = elastic_particle_forces(
+        *_twin_args(mesh), f.projected_area, 0.0, 0.0, zero, pressure=p, biot=0.7
+    )
     assert_allclose(got, want, rtol=0, atol=1e-11 * np.abs(want).max())
 
 

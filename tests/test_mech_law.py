@@ -59,9 +59,23 @@ from mech_solver.law import (
 from mech_solver.law.kernel import H_EL, H_EM
 
 BASE = MaterialParams(
-    rho_s=2400.0, E0=4.0e10, alpha=0.25, sigma_t=4.0e6, l_t=0.12, r_st=2.7, n_t=0.2,
-    sigma_c0=1.0e8, H_c0=0.4, H_c1=0.1, kappa_c0=4.0, kappa_c1=1.0, kappa_c2=5.0, kappa_c3=0.1,
-    mu_0=0.2, mu_inf=0.0, sigma_N0=6.0e8,
+    rho_s=2400.0,
+    E0=4.0e10,
+    alpha=0.25,
+    sigma_t=4.0e6,
+    l_t=0.12,
+    r_st=2.7,
+    n_t=0.2,
+    sigma_c0=1.0e8,
+    H_c0=0.4,
+    H_c1=0.1,
+    kappa_c0=4.0,
+    kappa_c1=1.0,
+    kappa_c2=5.0,
+    kappa_c3=0.1,
+    mu_0=0.2,
+    mu_inf=0.0,
+    sigma_N0=6.0e8,
 )
 ELL = 0.012  # [m] edge length, l_t / ell = 10
 
@@ -209,7 +223,9 @@ def test_mixed_mode_softening_follows_H0(omega, r_s):
     Ht = 2 * E0 / (P.l_t / ELL - 1)
     Hs = r_s * E0
     H0 = Hs / a + (Ht - Hs / a) * (2 * omega / math.pi) ** P.n_t
-    lam = np.concatenate([np.linspace(0, e0, 501)[1:], e0 + np.linspace(0, 4 * sig0 / H0, 2001)[1:]])
+    lam = np.concatenate(
+        [np.linspace(0, e0, 501)[1:], e0 + np.linspace(0, 4 * sig0 / H0, 2001)[1:]]
+    )
     t, d, _ = run_path(P, path(lam * eN_u, lam * eT_u * 0.6, lam * eT_u * 0.8))
     teff = np.sqrt(t[:, 0] ** 2 + (t[:, 1] ** 2 + t[:, 2] ** 2) / a)
     expect = np.where(lam <= e0, E0 * lam, sig0 * np.exp(-H0 * (lam - e0) / sig0))
@@ -218,8 +234,15 @@ def test_mixed_mode_softening_follows_H0(omega, r_s):
     assert_allclose(t[:, 0], s * teff, rtol=1e-9)
     assert_allclose(np.hypot(t[:, 1], t[:, 2]), math.sqrt(a) * c * teff, rtol=1e-9)
     # Eq. 5 openings grow in the same proportion as the strains
-    assert_allclose(d[-1], ELL * (lam[-1] * np.array([eN_u, 0.6 * eT_u, 0.8 * eT_u])
-                                  - t[-1] / np.array([E0, a * E0, a * E0])), rtol=1e-9)
+    assert_allclose(
+        d[-1],
+        ELL
+        * (
+            lam[-1] * np.array([eN_u, 0.6 * eT_u, 0.8 * eT_u])
+            - t[-1] / np.array([E0, a * E0, a * E0])
+        ),
+        rtol=1e-9,
+    )
 
 
 @pytest.mark.parametrize("eN", [0.0, 1e-300])
@@ -236,7 +259,9 @@ def test_shear_softening_with_r_s_is_the_same_in_both_regimes(eN):
     ET = P.alpha * P.E0
     ss = P.r_st * P.sigma_t
     Hs = P.r_s * P.E0
-    eT = np.concatenate([np.linspace(0, ss / ET, 401)[1:], ss / ET + np.linspace(0, 5 * ss / Hs, 2001)[1:]])
+    eT = np.concatenate(
+        [np.linspace(0, ss / ET, 401)[1:], ss / ET + np.linspace(0, 5 * ss / Hs, 2001)[1:]]
+    )
     t, _, _ = run_path(P, path(np.full_like(eT, eN), eT, 0 * eT))
     expect = np.where(eT <= ss / ET, ET * eT, ss * np.exp(-Hs * (eT - ss / ET) / ss))
     assert_allclose(t[:, 1], expect, rtol=1e-9)
@@ -268,8 +293,10 @@ def test_compaction_yield_hardening_rehardening():
     x = -eN
     sc1 = P.sigma_c0 + (ec1 - ec0) * Hc0
     expect = np.where(
-        x <= ec0, E0 * x,
-        np.where(x <= ec1, P.sigma_c0 + (x - ec0) * Hc0, sc1 * np.exp((x - ec1) * Hc0 / sc1)))
+        x <= ec0,
+        E0 * x,
+        np.where(x <= ec1, P.sigma_c0 + (x - ec0) * Hc0, sc1 * np.exp((x - ec1) * Hc0 / sc1)),
+    )
     assert_allclose(-t[:, 0], expect, rtol=1e-9)
     # hardening slope between e_c0 and e_c1 is H_c0 E0
     m = (x > 1.1 * ec0) & (x < 0.9 * ec1)
@@ -323,7 +350,11 @@ def test_friction_under_confinement(mu_inf):
     n1 = 50
     ramp = np.linspace(0, 1, n1 + 1)[1:]
     ss = P.r_st * P.sigma_t
-    sbs = ss + (P.mu_0 - mu_inf) * P.sigma_N0 * (1 - math.exp(tN_target / P.sigma_N0)) - mu_inf * tN_target
+    sbs = (
+        ss
+        + (P.mu_0 - mu_inf) * P.sigma_N0 * (1 - math.exp(tN_target / P.sigma_N0))
+        - mu_inf * tN_target
+    )
     g = np.linspace(0, 3 * sbs / ET, 3001)[1:]
     ang = math.radians(30.0)
     eN = np.concatenate([eN_c * ramp, np.full_like(g, eN_c)])
@@ -346,8 +377,9 @@ def test_friction_unloads_elastically_and_yields_in_reverse():
     P = replace(BASE, mu_inf=0.2)
     ET = P.alpha * P.E0
     ss = P.r_st * P.sigma_t
-    g = np.concatenate([np.linspace(0, 2 * ss / ET, 201)[1:],
-                        2 * ss / ET - np.linspace(0, 4 * ss / ET, 401)[1:]])
+    g = np.concatenate(
+        [np.linspace(0, 2 * ss / ET, 201)[1:], 2 * ss / ET - np.linspace(0, 4 * ss / ET, 401)[1:]]
+    )
     z = np.zeros_like(g)
     t, _, _ = run_path(P, path(z, g, z))
     k = 200  # first reversal step

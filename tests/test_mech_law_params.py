@@ -60,8 +60,9 @@ def _without(key):
 
 
 def _with(key, value):
-    return "\n".join(f"{key} = {value}" if line.startswith(key + " ") else line
-                     for line in GOOD.splitlines())
+    return "\n".join(
+        f"{key} = {value}" if line.startswith(key + " ") else line for line in GOOD.splitlines()
+    )
 
 
 @pytest.mark.parametrize("key", ["E0", "rho_s", "alpha", "sigma_t", "l_t", "r_st"])
@@ -75,8 +76,9 @@ def test_negative_modulus_is_named():
         MaterialParams.from_section(section(_with("E0", "-4.6e10")))
 
 
-@pytest.mark.parametrize("key,value", [("E0", "21500"), ("sigma_t", "2.65e-3"),
-                                       ("sigma_c0", "100"), ("l_t", "200")])
+@pytest.mark.parametrize(
+    "key,value", [("E0", "21500"), ("sigma_t", "2.65e-3"), ("sigma_c0", "100"), ("l_t", "200")]
+)
 def test_unit_scale_mistakes_are_flagged(key, value):
     with pytest.raises(CaseError, match=rf"{key}: .*unit scale"):
         MaterialParams.from_section(section(_with(key, value)))

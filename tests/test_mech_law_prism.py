@@ -62,16 +62,23 @@ RATE = 0.025  # [m/s] top-face velocity: about 1/100 of the wave transit per 1e-
 
 
 def case_text(L: float, Lz: float, u_max: float, rise: float) -> str:
-    return (prism_mesh_toml((L, L, Lz), seed=1, d_min=0.006, d_max=0.012)
-            + mech_material_toml(E0=E0, alpha=ALPHA, sigma_t=SIGMA_T, l_t=0.05, r_st=2.7) + """
+    return (
+        prism_mesh_toml((L, L, Lz), seed=1, d_min=0.006, d_max=0.012)
+        + mech_material_toml(E0=E0, alpha=ALPHA, sigma_t=SIGMA_T, l_t=0.05, r_st=2.7)
+        + """
 [mech.time]
 mass_damping = 2.0e4
 
 [mech.output]
 facets = false
 xdmf = false
-""" + mech_bcs_toml(fixed("bottom"), fixed("top", ("ux", "uy", "r"), "top_guide"),
-                    pulled("top", "uz", u_max, rise_time=rise)))
+"""
+        + mech_bcs_toml(
+            fixed("bottom"),
+            fixed("top", ("ux", "uy", "r"), "top_guide"),
+            pulled("top", "uz", u_max, rise_time=rise),
+        )
+    )
 
 
 def pull(L: float, Lz: float, n_out: int = 40) -> dict:
@@ -89,14 +96,26 @@ def pull(L: float, Lz: float, n_out: int = 40) -> dict:
     s.update_elastic_energy()
     f = mesh.facets
     D_f = dissipated_density(s.history, s.params) * f.projected_area * f.edge_length
-    return dict(L=L, Lz=Lz, u=np.array(u), F=np.array(force), solver=s, mesh=mesh, D_f=D_f,
-                D=float(D_f.sum()), D_global=s.state.energies.dissipated)
+    return dict(
+        L=L,
+        Lz=Lz,
+        u=np.array(u),
+        F=np.array(force),
+        solver=s,
+        mesh=mesh,
+        D_f=D_f,
+        D=float(D_f.sum()),
+        D_global=s.state.energies.dissipated,
+    )
 
 
 @pytest.fixture(scope="module")
 def runs():
-    return {"base": pull(0.04, 0.06), "long": pull(0.04, 0.12),
-            "wide": pull(0.04 * math.sqrt(2.0), 0.06)}
+    return {
+        "base": pull(0.04, 0.06),
+        "long": pull(0.04, 0.12),
+        "wide": pull(0.04 * math.sqrt(2.0), 0.06),
+    }
 
 
 @pytest.mark.parametrize("name", ["base", "long", "wide"])

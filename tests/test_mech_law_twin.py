@@ -30,9 +30,23 @@ from mech_solver.law import (
 from mech_solver.law.tension_shear import _boundary, tensile_boundary
 
 BASE = MaterialParams(
-    rho_s=2400.0, E0=4.0e10, alpha=0.25, sigma_t=4.0e6, l_t=0.12, r_st=2.7, n_t=0.2,
-    sigma_c0=3.0e7, H_c0=0.4, H_c1=0.1, kappa_c0=4.0, kappa_c1=1.0, kappa_c2=5.0, kappa_c3=0.1,
-    mu_0=0.2, mu_inf=0.05, sigma_N0=6.0e7,
+    rho_s=2400.0,
+    E0=4.0e10,
+    alpha=0.25,
+    sigma_t=4.0e6,
+    l_t=0.12,
+    r_st=2.7,
+    n_t=0.2,
+    sigma_c0=3.0e7,
+    H_c0=0.4,
+    H_c1=0.1,
+    kappa_c0=4.0,
+    kappa_c1=1.0,
+    kappa_c2=5.0,
+    kappa_c3=0.1,
+    mu_0=0.2,
+    mu_inf=0.05,
+    sigma_N0=6.0e7,
 )
 
 VARIANTS = {
@@ -82,8 +96,9 @@ def test_kernel_matches_twin_on_random_paths(name):
                 visited.add("friction")
             t_prev = out[0]
         assert_allclose(h[H_WORK], ref["W"], rtol=1e-8, atol=1e-6)
-    assert {"softening", "open crack", "damaged unloading", "compaction", "friction"} <= visited, \
+    assert {"softening", "open crack", "damaged unloading", "compaction", "friction"} <= visited, (
         visited
+    )
 
 
 @pytest.mark.slow

@@ -57,22 +57,35 @@ from reference.cases import (
 REPO = Path(__file__).resolve().parents[1]
 
 #: the tension prism's concrete (test_mech_law_prism's) and its damping, no XDMF
-CONCRETE = mech_material_toml(E0=3.0e10, alpha=0.25, sigma_t=3.0e6, l_t=0.05, r_st=2.7) + """
+CONCRETE = (
+    mech_material_toml(E0=3.0e10, alpha=0.25, sigma_t=3.0e6, l_t=0.05, r_st=2.7)
+    + """
 [mech.time]
 mass_damping = 2.0e4
 [mech.output]
 xdmf = false
 """
+)
 
-FRACTURE = (prism_mesh_toml((0.04, 0.04, 0.06), seed=1, d_min=0.006, d_max=0.012) + CONCRETE
-            + mech_bcs_toml(fixed("bottom"), fixed("top", ("ux", "uy", "r"), "top_guide"),
-                            pulled("top", "uz", 2.4e-5, rise_time=6.0e-4))
-            + "[coupling]\nt_sim = 6.0e-4\nn_sync = 6\n")
+FRACTURE = (
+    prism_mesh_toml((0.04, 0.04, 0.06), seed=1, d_min=0.006, d_max=0.012)
+    + CONCRETE
+    + mech_bcs_toml(
+        fixed("bottom"),
+        fixed("top", ("ux", "uy", "r"), "top_guide"),
+        pulled("top", "uz", 2.4e-5, rise_time=6.0e-4),
+    )
+    + "[coupling]\nt_sim = 6.0e-4\nn_sync = 6\n"
+)
 
-TERZAGHI = prism_mesh_toml((0.04, 0.04, 0.12), seed=2, d_min=0.006, d_max=0.012) + """
+TERZAGHI = (
+    prism_mesh_toml((0.04, 0.04, 0.12), seed=2, d_min=0.006, d_max=0.012)
+    + """
 [biot]
 b = 0.5                         # Biot coefficient [-], shared by [mech] and [flow]
-""" + mech_material_toml(E0=2.15e10, alpha=0.3, elastic_only=True) + """
+"""
+    + mech_material_toml(E0=2.15e10, alpha=0.3, elastic_only=True)
+    + """
 [mech.time]
 mass_damping = 5.0e4
 [mech.output]
@@ -82,7 +95,9 @@ value = 1.0e6
 history = "table"
 times = [0.0, 1.0e-4, 2.0e-4, 3.0e-4, 4.0e-4]
 values = [0.0, 1.0, 0.6, 0.3, 0.1]
-""" + mech_bcs_toml(fixed("bottom", name="base"), *ROLLERS) + """
+"""
+    + mech_bcs_toml(fixed("bottom", name="base"), *ROLLERS)
+    + """
 [[mech.load]]
 kind = "pressure"
 set = "top"
@@ -93,6 +108,7 @@ rise_time = 1.0e-4
 t_sim = 4.0e-4
 n_sync = 4
 """
+)
 
 CASES = {"fracture": FRACTURE, "terzaghi": TERZAGHI}
 
@@ -112,10 +128,20 @@ def _windows(case):
 
 def _record(solver, u_of, hist_of, react):
     """Per window: reactions; at the end: u, history, energies."""
-    return {"u": u_of(), "history": hist_of(), "reactions": np.array(react),
-            "energy": np.array([solver.state.energies.external, solver.state.energies.internal,
-                                solver.state.energies.kinetic, solver.state.energies.damping,
-                                solver.state.energies.elastic])}
+    return {
+        "u": u_of(),
+        "history": hist_of(),
+        "reactions": np.array(react),
+        "energy": np.array(
+            [
+                solver.state.energies.external,
+                solver.state.energies.internal,
+                solver.state.energies.kinetic,
+                solver.state.energies.damping,
+                solver.state.energies.elastic,
+            ]
+        ),
+    }
 
 
 def run_serial(name: str, scatter: str = "chunks", n_windows: int | None = None) -> dict:
@@ -155,23 +181,28 @@ def driver(name: str, scatter: str, out: str) -> None:
         s.advance_to(t)
         react.append(np.concatenate(list(s.reactions().values())))
         if k == 0:
-            first_u = s.gather_displacements()          # collective: every rank calls it
+            first_u = s.gather_displacements()  # collective: every rank calls it
     s.update_elastic_energy()
     rec = _record(s, s.gather_displacements, s.gather_history, react)
     q = s.quality()
     if comm.Get_rank() == 0:
-        np.savez(out, first_u=first_u, halo=np.array(q["halo_bytes_per_step"]),
-                 cut=q["edge_cut_facets"], **rec)
+        np.savez(
+            out,
+            first_u=first_u,
+            halo=np.array(q["halo_bytes_per_step"]),
+            cut=q["edge_cut_facets"],
+            **rec,
+        )
 
 
 def mpirun(n: int, args: list[str], timeout: float, **kw) -> subprocess.CompletedProcess:
     from mech_solver.parallel.cli import mpiexec_command
 
     cmd = mpiexec_command(n, "x")[:3] + [sys.executable, *args]
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
-               PYTHONPATH=str(REPO))
-    return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True,
-                          timeout=timeout, **kw)
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1", PYTHONPATH=str(REPO))
+    return subprocess.run(
+        cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=timeout, **kw
+    )
 
 
 if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--serial":
@@ -189,7 +220,7 @@ if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--driver":
         from mpi4py import MPI
 
         traceback.print_exc()
-        MPI.COMM_WORLD.Abort(1)                          # never leave a peer waiting
+        MPI.COMM_WORLD.Abort(1)  # never leave a peer waiting
     sys.exit(0)
 
 # ---------------------------------------------------------------------- tests
@@ -223,10 +254,17 @@ def results(request, tmp_path_factory):
         # one numba thread, as each rank: the serial solver's Biot row and stable step are
         # sums over 2 x threads chunks, so its own round-off depends on the thread count
         out = d / f"serial_{scatter}.npz"
-        env = dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
-                   PYTHONPATH=str(REPO))
-        r = subprocess.run([sys.executable, __file__, "--serial", name, scatter, str(out)],
-                           cwd=REPO, env=env, capture_output=True, text=True, timeout=TIMEOUT)
+        env = dict(
+            os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1", PYTHONPATH=str(REPO)
+        )
+        r = subprocess.run(
+            [sys.executable, __file__, "--serial", name, scatter, str(out)],
+            cwd=REPO,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT,
+        )
         assert r.returncode == 0, r.stderr[-3000:]
         ser.append(dict(np.load(out)))
     return name, par, ser[0], ser[1]
@@ -239,7 +277,7 @@ def test_csr_ranks_agree_bit_for_bit(results):
     assert np.array_equal(a["history"], b["history"]), name
     assert b["halo"].sum() > 0
     assert np.allclose(a["energy"], b["energy"], rtol=1e-12, atol=0.0), name
-    assert np.array_equal(b["first_u"], csr["first_u"])      # = the serial csr run
+    assert np.array_equal(b["first_u"], csr["first_u"])  # = the serial csr run
 
 
 def test_ranks_and_serial_agree_to_round_off(results):
@@ -252,11 +290,14 @@ def test_ranks_and_serial_agree_to_round_off(results):
             scale = np.abs(ser["u"]).max()
             du = np.abs(p["u"] - ser["u"]).max() / scale
             dh = np.abs(p["history"][:, H_EN_MAX] - ser["history"][:, H_EN_MAX]).max() / max(
-                np.abs(ser["history"][:, H_EN_MAX]).max(), 1e-300)
+                np.abs(ser["history"][:, H_EN_MAX]).max(), 1e-300
+            )
             de = np.abs(p["energy"] - ser["energy"]).max() / np.abs(ser["energy"]).max()
             dr = np.abs(p["reactions"] - ser["reactions"]).max() / np.abs(ser["reactions"]).max()
-            print(f"{name} N={n} vs {label}: |du|/max|u| {du:.2e}, e_N,max {dh:.2e}, "
-                  f"energies {de:.2e}, reactions {dr:.2e}")
+            print(
+                f"{name} N={n} vs {label}: |du|/max|u| {du:.2e}, e_N,max {dh:.2e}, "
+                f"energies {de:.2e}, reactions {dr:.2e}"
+            )
             assert du < 1e-9 and dh < 1e-9 and de < 1e-9 and dr < 1e-9, (name, label, n)
 
 
@@ -267,7 +308,7 @@ def test_energy_balance_closes_the_same(results):
     e = par[3]["energy"]
     res_par = e[0] - e[1] - e[2] - e[3]
     assert abs(res_par - res_serial) < 1e-9 * abs(ext), (res_par, res_serial)
-    assert abs(res_serial) < 1e-2 * abs(ext)            # the balance itself closes
+    assert abs(res_serial) < 1e-2 * abs(ext)  # the balance itself closes
 
 
 def test_cases_do_what_they_claim(results):
@@ -277,9 +318,9 @@ def test_cases_do_what_they_claim(results):
 
     h, R = par[2]["history"], par[2]["reactions"]
     if name == "fracture":
-        assert (h[:, H_EN_MAX] > 10 * 3.0e6 / 3.0e10).sum() > 20   # cracked facets
-        F = R[:, 2 * 6 + 2]                              # "top" reaction z per window
-        assert F.max() > 1.5 * abs(F[-1])                # past the peak: softened
+        assert (h[:, H_EN_MAX] > 10 * 3.0e6 / 3.0e10).sum() > 20  # cracked facets
+        F = R[:, 2 * 6 + 2]  # "top" reaction z per window
+        assert F.max() > 1.5 * abs(F[-1])  # past the peak: softened
     else:
         # 1 MPa on 0.04 x 0.04 m; the base's own dofs carry 95 % (measured 0.946), the
         # bottom corner nodes shared with the roller sets the rest
@@ -289,17 +330,25 @@ def test_cases_do_what_they_claim(results):
 def test_killed_rank_ends_the_run(tmp_path):
     """kill -9 of one rank: mpiexec ends the others and exits non-zero within seconds."""
     case = tmp_path / "long.toml"
-    case.write_text(TERZAGHI.replace("t_sim = 4.0e-4", "t_sim = 4.0e-1")
-                    .replace("n_sync = 4", "n_sync = 400"))
+    case.write_text(
+        TERZAGHI.replace("t_sim = 4.0e-4", "t_sim = 4.0e-1").replace("n_sync = 4", "n_sync = 400")
+    )
     from mech_solver.parallel.cli import mpiexec_command
 
     cmd = mpiexec_command(2, str(case), out=str(tmp_path / "out"))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
-    p = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        cmd,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         ranks = _wait_for_ranks(p.pid, 2, 120.0)
-        time.sleep(8.0)                                   # into the time loop
+        time.sleep(8.0)  # into the time loop
         assert p.poll() is None, p.communicate()
         victim = ranks[-1]
         t0 = time.monotonic()
@@ -311,9 +360,9 @@ def test_killed_rank_ends_the_run(tmp_path):
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode != 0
     assert took < 10.0, took
-    text = out + err            # hydra's report names the dead rank's pid and its signal
+    text = out + err  # hydra's report names the dead rank's pid and its signal
     assert "BAD TERMINATION" in text and f"PID {victim}" in text and "signal 9" in text, text
-    for pid in ranks:                                     # no orphans
+    for pid in ranks:  # no orphans
         assert not _alive(pid), pid
     print(f"killed rank {victim}: mpiexec exit {p.returncode} after {took:.2f} s")
 
@@ -330,8 +379,9 @@ def _wait_for_ranks(pid: int, n: int, timeout: float) -> list[int]:
     """The python rank processes under mpiexec (hydra: mpiexec -> hydra_pmi_proxy -> ranks)."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
-        ranks = [c for p in _children(pid) for c in _children(p)] + \
-            [c for c in _children(pid) if "python" in _cmd(c)]
+        ranks = [c for p in _children(pid) for c in _children(p)] + [
+            c for c in _children(pid) if "python" in _cmd(c)
+        ]
         ranks = [r for r in ranks if "python" in _cmd(r)]
         if len(ranks) >= n:
             return sorted(ranks)
@@ -364,18 +414,50 @@ def _coupled_run(case: Path, mesh: str, out: Path, n_ranks: int | None) -> tuple
     d = make_fifo_dir()
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(REPO))
     if n_ranks is None:
-        mech_cmd = [sys.executable, "-m", "mech_solver", str(case), "--mesh", mesh, "--out",
-                    str(out), "--coupled", str(d)]
+        mech_cmd = [
+            sys.executable,
+            "-m",
+            "mech_solver",
+            str(case),
+            "--mesh",
+            mesh,
+            "--out",
+            str(out),
+            "--coupled",
+            str(d),
+        ]
     else:
         mech_cmd = mpiexec_command(n_ranks, str(case), mesh, str(out), coupled=str(d))
     procs = []
     try:
-        for name, cmd in (("flow", [sys.executable, "-m", "flow_solver", str(case), "--mesh",
-                                    mesh, "--out", str(out), "--coupled", str(d)]),
-                          ("mech", mech_cmd)):
-            procs.append(subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True,
-                                          stdout=open(out / f"{name}.log", "w"),
-                                          stderr=subprocess.STDOUT))
+        for name, cmd in (
+            (
+                "flow",
+                [
+                    sys.executable,
+                    "-m",
+                    "flow_solver",
+                    str(case),
+                    "--mesh",
+                    mesh,
+                    "--out",
+                    str(out),
+                    "--coupled",
+                    str(d),
+                ],
+            ),
+            ("mech", mech_cmd),
+        ):
+            procs.append(
+                subprocess.Popen(
+                    cmd,
+                    cwd=REPO,
+                    env=env,
+                    start_new_session=True,
+                    stdout=open(out / f"{name}.log", "w"),
+                    stderr=subprocess.STDOUT,
+                )
+            )
         return tuple(p.wait(timeout=TIMEOUT) for p in procs)
     finally:
         for p in procs:
@@ -399,9 +481,14 @@ def test_coupled_demo_on_two_ranks_equals_serial(tmp_path):
         codes = _coupled_run(case, str(mesh), tmp_path / label, n)
         assert codes == (0, 0), (label, codes, (tmp_path / label / "mech.log").read_text()[-2000:])
     ser, par = tmp_path / "serial", tmp_path / "mpi2"
-    for fn, key in (("flow.h5", "frames/pressure"), ("mech.h5", "tets/pressure"),
-                    ("mech.h5", "particles/displacement"), ("mech.h5", "particles/rotation"),
-                    ("mech.h5", "facets/strain"), ("mech.h5", "energy/external")):
+    for fn, key in (
+        ("flow.h5", "frames/pressure"),
+        ("mech.h5", "tets/pressure"),
+        ("mech.h5", "particles/displacement"),
+        ("mech.h5", "particles/rotation"),
+        ("mech.h5", "facets/strain"),
+        ("mech.h5", "energy/external"),
+    ):
         with h5py.File(ser / fn) as a, h5py.File(par / fn) as b:
             x, y = a[key][()], b[key][()]
         assert x.shape == y.shape and x.shape[0] == 10, (key, x.shape, y.shape)
@@ -435,13 +522,13 @@ def test_partition_and_layout_invariants(method):
         assert np.array_equal(np.sort(L.tets_g), np.flatnonzero(touches))
         # the CSR lists exactly the facets of each owned particle
         for p in (0, L.n_own // 2, L.n_own - 1):
-            ks = L.facets_g[L.csr_entries[L.csr_ptr[p]:L.csr_ptr[p + 1]] >> 1]
+            ks = L.facets_g[L.csr_entries[L.csr_ptr[p] : L.csr_ptr[p + 1]] >> 1]
             want = np.flatnonzero((fp == L.owned_g[p]).any(axis=1))
             assert np.array_equal(np.sort(ks), want)
         # ghosts: the nodes of the computed tets that r does not own
         nodes = np.unique(tn[L.tets_g])
         assert np.array_equal(L.ghost_g, nodes[parts[nodes] != r])
-        for s, ids in L.send.items():                 # what r sends is what s receives
+        for s, ids in L.send.items():  # what r sends is what s receives
             got = lay[s].recv[r] - lay[s].n_own
             assert np.array_equal(L.owned_g[ids], lay[s].ghost_g[got])
     # each tet's record is kept by exactly one rank

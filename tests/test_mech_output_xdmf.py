@@ -34,10 +34,15 @@ from mldpm_case import Case
 
 # test_mech_case's small prism and load, 3 output frames instead of 2
 CASE = MESH + GOOD.replace("t_sim = 2.0e-5", "t_sim = 1.5e-5").replace(
-    "n_sync = 2\nn_output = 2", "n_sync = 3\nn_output = 3")
+    "n_sync = 2\nn_output = 2", "n_sync = 3\nn_output = 3"
+)
 
-FACET_FIELDS = {"strain": "Vector", "traction": "Vector", "crack_opening": "Vector",
-                "damage": "Scalar"}
+FACET_FIELDS = {
+    "strain": "Vector",
+    "traction": "Vector",
+    "crack_opening": "Vector",
+    "damage": "Scalar",
+}
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +122,8 @@ def test_facet_grid_one_attribute_per_field_per_time(tmp_path, mesh_file):
     for name in ("mech", "facets"):
         frames = cols[name].findall("Grid")
         assert [float(g.find("Time").get("Value")) for g in frames] == pytest.approx(
-            times, rel=1e-15)
+            times, rel=1e-15
+        )
     for i, g in enumerate(cols["facets"].findall("Grid")):
         topo = g.find("Topology")
         assert topo.get("TopologyType") == "Triangle" and int(topo.get("NumberOfElements")) == nf
@@ -128,7 +134,9 @@ def test_facet_grid_one_attribute_per_field_per_time(tmp_path, mesh_file):
             assert a.get("Center") == "Cell"
             assert a.find("DataItem").text.strip() == f"mech.vis.h5:/facets/{a.get('Name')}/{i}"
     assert [a.get("Name") for a in cols["mech"].find("Grid").findall("Attribute")] == [
-        "displacement", "rotation"]
+        "displacement",
+        "rotation",
+    ]
 
 
 def test_no_facet_grid_when_facets_off(tmp_path, mesh_file):

@@ -106,10 +106,10 @@ def _interior_gradient(mesh, u):
 def test_elastic_constants_uniaxial_compression(mesh, alpha):
     s = _run(_case(COMPRESSION, alpha), mesh, 4.0e-4)
     Lx, Ly = 0.06, 0.06
-    sigma = s.reactions()["top"][2] / (Lx * Ly)          # support force on the top: < 0
+    sigma = s.reactions()["top"][2] / (Lx * Ly)  # support force on the top: < 0
     G = _interior_gradient(mesh, s.state.u)
     e_z = G[2, 2]
-    assert -2.2e-5 < e_z < -1.8e-5                       # nominal -2e-5: elastic range
+    assert -2.2e-5 < e_z < -1.8e-5  # nominal -2e-5: elastic range
     E = sigma / e_z
     nu_x, nu_y = -G[0, 0] / e_z, -G[1, 1] / e_z
     E_want = s.material.E0 * (2 + 3 * alpha) / (4 + alpha)
@@ -128,7 +128,7 @@ def test_facet_fabric_is_nearly_isotropic(mesh):
     """(3/V) sum A ell n n = I for an isotropic lattice; this small mesh deviates by < 2%."""
     f = mesh.facets
     w = f.projected_area * f.edge_length
-    assert w.sum() / 3.0 == pytest.approx(0.06 * 0.06 * 0.12, rel=1e-12)   # sum A ell / 3 = V
+    assert w.sum() / 3.0 == pytest.approx(0.06 * 0.06 * 0.12, rel=1e-12)  # sum A ell / 3 = V
     fabric = np.einsum("k,ki,kj->ij", w, f.normal, f.normal) / (w.sum() / 3.0)
     assert np.abs(fabric - np.eye(3)).max() < 0.02
 
@@ -152,7 +152,7 @@ def test_energy_balance_undamped_elastic(mesh, tmp_path):
     s = _run(_case(ENERGY), mesh, 6.0e-5, n_sync=3, out_dir=tmp_path)
     e = s.state.energies
     assert e.damping == 0.0
-    assert e.kinetic > 0.05 * e.external            # a dynamic run, not a static one
+    assert e.kinetic > 0.05 * e.external  # a dynamic run, not a static one
     assert abs(e.elastic + e.kinetic - e.external) < 0.01 * e.external, e.as_dict()
     # the facet law's own work record agrees with the integrator's internal work
     assert s.facet_work == pytest.approx(e.internal, rel=1e-2)
@@ -190,20 +190,26 @@ def test_one_way_biot_free_expansion(mesh, alpha):
     assert abs(mean_ev / want - 1.0) < 0.05, (mean_ev, want)
     # and from the faces: the box grows by b p / (3 K) in each direction
     u = s.state.u
-    for lo, hi, ax, L in (("left", "right", 0, 0.06), ("front", "back", 1, 0.06),
-                          ("bottom", "top", 2, 0.12)):
+    for lo, hi, ax, L in (
+        ("left", "right", 0, 0.06),
+        ("front", "back", 1, 0.06),
+        ("bottom", "top", 2, 0.12),
+    ):
         e = (u[mesh.node_sets[hi], ax].mean() - u[mesh.node_sets[lo], ax].mean()) / L
         assert abs(e / (want / 3) - 1.0) < 0.05, (lo, hi, e, want / 3)
 
 
 def test_scatter_schemes_agree_through_the_step_driver(mesh):
-    """"chunks" and "csr" runs of the same case agree to round-off (1e-9 of the motion)."""
-    runs = [_run(_case(COMPRESSION + f'[mech]\nscatter = "{sc}"\n'), mesh, 5.0e-5)
-            for sc in ("chunks", "csr")]
+    """ "chunks" and "csr" runs of the same case agree to round-off (1e-9 of the motion)."""
+    runs = [
+        _run(_case(COMPRESSION + f'[mech]\nscatter = "{sc}"\n'), mesh, 5.0e-5)
+        for sc in ("chunks", "csr")
+    ]
     a, b = (r.state.u for r in runs)
     assert np.abs(a - b).max() <= 1e-9 * np.abs(a).max()
-    assert runs[1].state.energies.external == pytest.approx(runs[0].state.energies.external,
-                                                            rel=1e-9)
+    assert runs[1].state.energies.external == pytest.approx(
+        runs[0].state.energies.external, rel=1e-9
+    )
 
 
 def test_initialized_solver_releases_the_mesh_facet_arrays(tmp_path):
@@ -215,8 +221,15 @@ def test_initialized_solver_releases_the_mesh_facet_arrays(tmp_path):
 
     mesh = build_mesh(Case.from_text(MESH))  # its own: the module's fixture stays referenced
     solver = MechSolver(_case(COMPRESSION), mesh, tmp_path)
-    refs = [weakref.ref(a) for a in (mesh.facets.vertices, mesh.facets.centroid,
-                                     mesh.facets.normal, mesh.flow.face_area)]
+    refs = [
+        weakref.ref(a)
+        for a in (
+            mesh.facets.vertices,
+            mesh.facets.centroid,
+            mesh.facets.normal,
+            mesh.flow.face_area,
+        )
+    ]
     n_facets, fp = mesh.facets.n, mesh.fingerprint
     del mesh
     info = solver.initialize()

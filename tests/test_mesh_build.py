@@ -70,8 +70,14 @@ def test_prism_volume_round_off(prism):
 
 def test_prism_sets(prism):
     x = prism.particles.coords
-    expect = {"left": (0, 0.0, -1), "right": (0, 0.3, 1), "front": (1, 0.0, -1),
-              "back": (1, 0.12, 1), "bottom": (2, 0.0, -1), "top": (2, 0.1, 1)}
+    expect = {
+        "left": (0, 0.0, -1),
+        "right": (0, 0.3, 1),
+        "front": (1, 0.0, -1),
+        "back": (1, 0.12, 1),
+        "bottom": (2, 0.0, -1),
+        "top": (2, 0.1, 1),
+    }
     assert set(prism.node_sets) == set(expect) == set(prism.face_sets)
     count = np.zeros(prism.boundary_faces.n, dtype=int)
     for name, (ax, value, sign) in expect.items():
@@ -85,8 +91,11 @@ def test_prism_sets(prism):
         count[faces] += 1
         normal = np.zeros(3)
         normal[ax] = sign
-        np.testing.assert_allclose(prism.boundary_faces.normal[faces], normal[None, :].repeat(
-            faces.size, axis=0), atol=1e-12)
+        np.testing.assert_allclose(
+            prism.boundary_faces.normal[faces],
+            normal[None, :].repeat(faces.size, axis=0),
+            atol=1e-12,
+        )
         area = {0: 0.12 * 0.1, 1: 0.3 * 0.1, 2: 0.3 * 0.12}[ax]
         np.testing.assert_allclose(prism.boundary_faces.area[faces].sum(), area, rtol=1e-12)
     np.testing.assert_array_equal(count, 1)
@@ -135,8 +144,7 @@ def test_cylinder_volume_within_chordal_bound(which, request):
     bound = mesh.metadata["volume_error_bound"]
     assert 0.0 < bound < 0.05 * exact  # coarse walls: ~24 nodes around
     assert abs(mesh.tets.volume.sum() - exact) <= bound
-    np.testing.assert_allclose(mesh.particles.cell_volume.sum(), mesh.tets.volume.sum(),
-                               rtol=1e-12)
+    np.testing.assert_allclose(mesh.particles.cell_volume.sum(), mesh.tets.volume.sum(), rtol=1e-12)
     assert mesh.metadata["unassigned_boundary_faces"] == 0
 
 
@@ -191,8 +199,9 @@ def test_seed_fingerprint(prism):
 
 
 def test_terzaghi_prism_speed():
-    c = Case.from_text(prism_mesh_toml((0.1, 0.1, 0.5), seed=1, d_min=0.01, d_max=0.02,
-                                       volume_fraction=0.56))
+    c = Case.from_text(
+        prism_mesh_toml((0.1, 0.1, 0.5), seed=1, d_min=0.01, d_max=0.02, volume_fraction=0.56)
+    )
     t0 = time.perf_counter()
     mesh = build_mesh(c)
     seconds = time.perf_counter() - t0

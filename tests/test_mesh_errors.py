@@ -32,8 +32,11 @@ def text(mesh=None, agg=None, extra="", agg_extra=""):
 
 BAD = [
     ("negative d_min", dict(agg={"d_min": "-0.01"}), r"d_min: must be > 0"),
-    ("inverted range", dict(agg={"d_min": "0.04", "d_max": "0.02"}),
-     r"d_min: must be smaller than d_max"),
+    (
+        "inverted range",
+        dict(agg={"d_min": "0.04", "d_max": "0.02"}),
+        r"d_min: must be smaller than d_max",
+    ),
     ("mm for m", dict(agg={"d_max": "20"}), r"d_max: .*mm vs m"),
     ("prism size in mm", dict(mesh={"size": "[300, 120, 100]"}), r"size: .*mm vs m"),
     ("unknown geometry", dict(mesh={"geometry": '"sphere"'}), r"geometry: must be one of"),
@@ -41,15 +44,26 @@ BAD = [
     ("unknown aggregate key", dict(agg_extra="nF = 0.5"), r"\[mesh.aggregates\] nF: unknown key"),
     ("cylinder key on a prism", dict(extra="thickness = 0.1"), r"thickness: unknown key"),
     ("volume fraction > 1", dict(agg={"volume_fraction": "1.5"}), r"volume_fraction: must be < 1"),
-    ("unpackable fraction", dict(agg={"d_min": "0.002", "volume_fraction": "0.9"}),
-     r"volume_fraction: .*beyond what can be packed"),
-    ("fraction and mix", dict(agg_extra="[mesh.aggregates.mix]\nc = 400\nw_c = 0.5"),
-     r"either volume_fraction or"),
+    (
+        "unpackable fraction",
+        dict(agg={"d_min": "0.002", "volume_fraction": "0.9"}),
+        r"volume_fraction: .*beyond what can be packed",
+    ),
+    (
+        "fraction and mix",
+        dict(agg_extra="[mesh.aggregates.mix]\nc = 400\nw_c = 0.5"),
+        r"either volume_fraction or",
+    ),
     ("aggregate too big", dict(agg={"d_max": "0.09"}), r"d_max: .*does not fit"),
     ("missing seed", dict(mesh={"seed": None}), r"seed: missing"),
-    ("inverted radii", dict(mesh={"geometry": '"hollow_cylinder"', "size": None},
-                            extra="inner_radius = 0.3\nouter_radius = 0.1\nthickness = 0.1"),
-     r"outer_radius: must be larger than inner_radius"),
+    (
+        "inverted radii",
+        dict(
+            mesh={"geometry": '"hollow_cylinder"', "size": None},
+            extra="inner_radius = 0.3\nouter_radius = 0.1\nthickness = 0.1",
+        ),
+        r"outer_radius: must be larger than inner_radius",
+    ),
 ]
 
 
@@ -66,12 +80,23 @@ def test_mix_design_errors_and_result():
     assert p.volume_fraction == pytest.approx(1 - 400 / 3150 - 0.2 - 0.035, rel=1e-12)
     assert p.mix["concrete_density"] == pytest.approx(400 * (1 + 0.5 + 4.5))
     with pytest.raises(CaseError, match=r"mix\] c: .*plausible range"):
-        read_mesh_params(Case.from_text(text(agg={"volume_fraction": None},
-                                             agg_extra="[mesh.aggregates.mix]\nc = 0.4\nw_c = 0.5")))
+        read_mesh_params(
+            Case.from_text(
+                text(
+                    agg={"volume_fraction": None},
+                    agg_extra="[mesh.aggregates.mix]\nc = 0.4\nw_c = 0.5",
+                )
+            )
+        )
     with pytest.raises(CaseError, match=r"mix\] rho_cc: unknown key; did you mean 'rho_c'"):
-        read_mesh_params(Case.from_text(text(
-            agg={"volume_fraction": None},
-            agg_extra="[mesh.aggregates.mix]\nc = 400\nw_c = 0.5\nrho_cc = 3100")))
+        read_mesh_params(
+            Case.from_text(
+                text(
+                    agg={"volume_fraction": None},
+                    agg_extra="[mesh.aggregates.mix]\nc = 400\nw_c = 0.5\nrho_cc = 3100",
+                )
+            )
+        )
 
 
 def test_packing_failure_is_a_case_error():

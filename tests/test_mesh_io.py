@@ -72,20 +72,41 @@ def _restamped(h5, name, edit):
     h5[name].attrs[CHECKSUM_ATTR] = dataset_checksum(h5[name][()])
 
 
-@pytest.mark.parametrize("action,pattern", [
-    (lambda h: h.attrs.__setitem__("format_version", 99), "format version 99"),
-    (lambda h: h.attrs.__setitem__("format", "something"), "not an M-LDPM mesh file"),
-    (lambda h: h["facets"].__delitem__("area"), "missing dataset /facets/area"),
-    (lambda h: _restamped(h, "tets/volume", lambda h: (
-        h["tets"].__delitem__("volume"), h["tets"].create_dataset("volume", data=[1.0]))),
-     "/tets/volume has shape"),
-    (lambda h: _restamped(h, "tets/nodes", lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6)),
-     "ids outside"),
-    (lambda h: _restamped(h, "particles/coords",
-                          lambda h: h["particles/coords"].__setitem__((0, 0), 0.123)),
-     "fingerprint"),
-    (lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6), "/tets/nodes does not match its checksum"),
-])
+@pytest.mark.parametrize(
+    "action,pattern",
+    [
+        (lambda h: h.attrs.__setitem__("format_version", 99), "format version 99"),
+        (lambda h: h.attrs.__setitem__("format", "something"), "not an M-LDPM mesh file"),
+        (lambda h: h["facets"].__delitem__("area"), "missing dataset /facets/area"),
+        (
+            lambda h: _restamped(
+                h,
+                "tets/volume",
+                lambda h: (
+                    h["tets"].__delitem__("volume"),
+                    h["tets"].create_dataset("volume", data=[1.0]),
+                ),
+            ),
+            "/tets/volume has shape",
+        ),
+        (
+            lambda h: _restamped(
+                h, "tets/nodes", lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6)
+            ),
+            "ids outside",
+        ),
+        (
+            lambda h: _restamped(
+                h, "particles/coords", lambda h: h["particles/coords"].__setitem__((0, 0), 0.123)
+            ),
+            "fingerprint",
+        ),
+        (
+            lambda h: h["tets/nodes"].__setitem__((0, 0), 10**6),
+            "/tets/nodes does not match its checksum",
+        ),
+    ],
+)
 def test_reader_refuses_bad_files(written, action, pattern):
     _corrupt(written, action)
     with pytest.raises(MeshFileError, match=pattern) as info:
@@ -126,8 +147,15 @@ def test_cli_end_to_end(tmp_path):
     out = tmp_path / "out" / "mesh.h5"
     res = CliRunner().invoke(main, [str(case), "-o", str(out), "--xdmf"])
     assert res.exit_code == 0, res.output
-    for word in ("particles", "tets", "facets", "flow elements", "volume", "seconds",
-                 "fingerprint"):
+    for word in (
+        "particles",
+        "tets",
+        "facets",
+        "flow elements",
+        "volume",
+        "seconds",
+        "fingerprint",
+    ):
         assert word in res.output
     assert "placing" in res.output  # progress (stderr is mixed into output here)
     m = read_mesh(out)
@@ -157,8 +185,9 @@ def test_cli_from_deck_branch(tmp_path, monkeypatch, mesh):
     monkeypatch.setattr(deck_case, "case_toml", fake_case)
     out = tmp_path / "deck.h5"
     deck = tmp_path / "d.inp"
-    res = CliRunner().invoke(main, ["--from-deck", str(deck), "-o", str(out), "--case-out",
-                                    str(tmp_path / "c.toml")])
+    res = CliRunner().invoke(
+        main, ["--from-deck", str(deck), "-o", str(out), "--case-out", str(tmp_path / "c.toml")]
+    )
     assert res.exit_code == 0, res.output
     assert seen["args"] == (deck, ("deck of", deck))
     assert (tmp_path / "c.toml").read_text() == "# case of d.inp\n"
@@ -169,8 +198,13 @@ def test_xdmf_references_exist(mesh, tmp_path):
     path = write_xdmf(mesh, tmp_path / "mesh.xdmf")
     root = ET.parse(path).getroot()
     grids = root.findall(".//Grid/Grid")
-    assert [g.get("Name") for g in grids] == ["particles", "tets", "facets", "boundary_faces",
-                                               "flow"]
+    assert [g.get("Name") for g in grids] == [
+        "particles",
+        "tets",
+        "facets",
+        "boundary_faces",
+        "flow",
+    ]
     with h5py.File(tmp_path / "mesh.vis.h5", "r") as h5:
         items = root.findall(".//DataItem")
         assert len(items) > 15
@@ -206,8 +240,9 @@ def test_mass_properties_single_tet():
     vol = 0.1**3 / 6
     np.testing.assert_allclose(mass.sum(), 2400.0 * vol, rtol=1e-12)
     # static moments about the origin: sum(M_I (x_I + c_I)) = M_total * tet centroid
-    np.testing.assert_allclose((mass[:, None] * x + static).sum(0),
-                               2400 * vol * x.mean(0), rtol=1e-12)
+    np.testing.assert_allclose(
+        (mass[:, None] * x + static).sum(0), 2400 * vol * x.mean(0), rtol=1e-12
+    )
     assert np.all(np.linalg.eigvalsh(inertia) > 0.0)
     with pytest.raises(ValueError):
         mass_properties(m.particles, 0.0)

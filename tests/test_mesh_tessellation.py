@@ -28,8 +28,7 @@ from mesh_gen import build_mesh, mesh_from_nodes
 from mesh_gen.tessellation import EDGES, FACES, FACET_EDGE, FACET_FACE, signed_tet_volume
 from mldpm_case import Case
 
-COARSE = prism_mesh_toml((0.3, 0.12, 0.1), seed=11, d_min=0.02, d_max=0.04,
-                         volume_fraction=0.6)
+COARSE = prism_mesh_toml((0.3, 0.12, 0.1), seed=11, d_min=0.02, d_max=0.04, volume_fraction=0.6)
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +71,7 @@ def test_facet_frames_and_projected_area(mesh):
     np.testing.assert_allclose(f.area, area, rtol=1e-12)
     # projected area = area of the facet's projection onto the plane orthogonal to n
     proj = v - np.einsum("nki,ni->nk", v, f.normal)[:, :, None] * f.normal[:, None, :]
-    parea = 0.5 * np.linalg.norm(np.cross(proj[:, 1] - proj[:, 0], proj[:, 2] - proj[:, 0]),
-                                 axis=1)
+    parea = 0.5 * np.linalg.norm(np.cross(proj[:, 1] - proj[:, 0], proj[:, 2] - proj[:, 0]), axis=1)
     np.testing.assert_allclose(f.projected_area, parea, rtol=1e-9, atol=1e-12 * f.area.mean())
     assert np.all(f.area > 0.0)
 
@@ -90,8 +88,7 @@ def test_sub_volumes_sum_to_tet_volume(mesh):
         np.add.at(sub, (f.tet, local), np.abs(sv))
     assert np.all(sub > 0.0)
     np.testing.assert_allclose(sub.sum(axis=1), mesh.tets.volume, rtol=1e-12)
-    np.testing.assert_allclose(mesh.particles.cell_volume.sum(), mesh.tets.volume.sum(),
-                               rtol=1e-12)
+    np.testing.assert_allclose(mesh.particles.cell_volume.sum(), mesh.tets.volume.sum(), rtol=1e-12)
 
 
 def test_interior_cells_closed(mesh):
@@ -117,14 +114,21 @@ def test_cell_moments_match_tets(mesh):
     first_cells = (p.cell_volume[:, None] * (p.coords + p.cell_centroid_offset)).sum(axis=0)
     np.testing.assert_allclose(first_cells, first_tets, rtol=1e-12)
     s = x.sum(axis=1)
-    second_tets = (t.volume[:, None, None] / 20.0 * (np.einsum("nki,nkj->nij", x, x)
-                                                     + s[:, :, None] * s[:, None, :])).sum(0)
+    second_tets = (
+        t.volume[:, None, None]
+        / 20.0
+        * (np.einsum("nki,nkj->nij", x, x) + s[:, :, None] * s[:, None, :])
+    ).sum(0)
     m1 = p.cell_volume[:, None] * p.cell_centroid_offset
-    shifted = (p.cell_second_moment + m1[:, :, None] * p.coords[:, None, :]
-               + p.coords[:, :, None] * m1[:, None, :]
-               + p.cell_volume[:, None, None] * p.coords[:, :, None] * p.coords[:, None, :])
-    np.testing.assert_allclose(shifted.sum(axis=0), second_tets, rtol=1e-11,
-                               atol=1e-14 * np.abs(second_tets).max())
+    shifted = (
+        p.cell_second_moment
+        + m1[:, :, None] * p.coords[:, None, :]
+        + p.coords[:, :, None] * m1[:, None, :]
+        + p.cell_volume[:, None, None] * p.coords[:, :, None] * p.coords[:, None, :]
+    )
+    np.testing.assert_allclose(
+        shifted.sum(axis=0), second_tets, rtol=1e-11, atol=1e-14 * np.abs(second_tets).max()
+    )
     # each cell's second moment about its node is symmetric positive definite
     assert np.all(np.linalg.eigvalsh(p.cell_second_moment) > 0.0)
 
@@ -145,8 +149,9 @@ def test_flow_lattice_counts_and_volumes(mesh):
     np.testing.assert_allclose(fl.area, cos * fl.face_area, rtol=1e-12)
     np.testing.assert_allclose(fl.volume, fl.area[:, None] * fl.half_length / 3.0, rtol=1e-12)
     n0, n1 = fl.node_coords[fl.nodes[:, 0]], fl.node_coords[fl.nodes[:, 1]]
-    np.testing.assert_allclose(n1 - n0, fl.length[:, None] * fl.direction,
-                               atol=1e-12 * fl.length.max())
+    np.testing.assert_allclose(
+        n1 - n0, fl.length[:, None] * fl.direction, atol=1e-12 * fl.length.max()
+    )
     assert np.all(fl.g >= 0.0) and np.all(fl.g <= 1.0)
     # boundary layers: V2 = 0, no side-2 facets, e = outward normal, node 1 on the face
     assert np.all(fl.volume[~inner, 1] == 0.0) and np.all(fl.facets[~inner, 1] == -1)
@@ -167,8 +172,9 @@ def test_sub_parallel_facets(mesh):
         # the three facets share one face point: the point of the shared face
         fp = f.vertices[ids, 2]
         np.testing.assert_allclose(fp, fp[:, :1].repeat(3, axis=1), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(fl.facet_length[rows, side],
-                                   np.linalg.norm(f.vertices[ids, 1] - fp, axis=2), rtol=1e-14)
+        np.testing.assert_allclose(
+            fl.facet_length[rows, side], np.linalg.norm(f.vertices[ids, 1] - fp, axis=2), rtol=1e-14
+        )
     # facet j on either side belongs to the same edge, so l_fj agree across sides
     a, b = fl.facets[inner, 0], fl.facets[inner, 1]
     np.testing.assert_array_equal(np.sort(f.particles[a], axis=2), np.sort(f.particles[b], axis=2))
@@ -176,8 +182,9 @@ def test_sub_parallel_facets(mesh):
     # the face point lies on the shared face (its plane through the face's first node)
     fp = f.vertices[a[:, 0], 2]
     ref = mesh.particles.coords[f.particles[a[:, 0], 0]]
-    np.testing.assert_allclose(np.einsum("ni,ni->n", fp - ref, fl.face_normal[inner]), 0.0,
-                               atol=1e-14)
+    np.testing.assert_allclose(
+        np.einsum("ni,ni->n", fp - ref, fl.face_normal[inner]), 0.0, atol=1e-14
+    )
 
 
 def test_equal_radii_give_centroids():
@@ -188,10 +195,15 @@ def test_equal_radii_give_centroids():
     mesh = mesh_from_nodes(x, np.zeros(40))
     tx = mesh.particles.coords[mesh.tets.nodes]
     np.testing.assert_allclose(mesh.tets.tet_point, tx.mean(axis=1), atol=1e-13)
-    np.testing.assert_allclose(mesh.facets.vertices[:, 1],
-                               0.5 * (mesh.particles.coords[mesh.facets.particles[:, 0]]
-                                      + mesh.particles.coords[mesh.facets.particles[:, 1]]),
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        mesh.facets.vertices[:, 1],
+        0.5
+        * (
+            mesh.particles.coords[mesh.facets.particles[:, 0]]
+            + mesh.particles.coords[mesh.facets.particles[:, 1]]
+        ),
+        atol=1e-15,
+    )
     assert mesh.metadata["clamped"] == {"face_points": 0, "tet_points": 0}
 
 
@@ -213,22 +225,37 @@ def test_flat_tets_dropped_nodes_compacted_orientation_fixed():
     # a unit cube's corners plus its centre: 4 coplanar corners form no tet of volume
     cube = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
     pts = np.vstack([cube, [[0.5, 0.5, 0.5]], [[5.0, 5.0, 5.0]]])  # last node unused
-    tets = np.array([[8, 0, 1, 3], [8, 0, 3, 2], [8, 4, 7, 5], [8, 4, 6, 7],
-                     [8, 0, 5, 1], [8, 0, 4, 5], [8, 2, 3, 7], [8, 2, 7, 6],
-                     [8, 0, 2, 6], [8, 0, 6, 4], [8, 1, 7, 3], [8, 1, 5, 7],
-                     [0, 1, 3, 2]])  # the last one is flat
+    tets = np.array(
+        [
+            [8, 0, 1, 3],
+            [8, 0, 3, 2],
+            [8, 4, 7, 5],
+            [8, 4, 6, 7],
+            [8, 0, 5, 1],
+            [8, 0, 4, 5],
+            [8, 2, 3, 7],
+            [8, 2, 7, 6],
+            [8, 0, 2, 6],
+            [8, 0, 6, 4],
+            [8, 1, 7, 3],
+            [8, 1, 5, 7],
+            [0, 1, 3, 2],
+        ]
+    )  # the last one is flat
     mesh = mesh_from_nodes(pts, np.zeros(10), tets=tets, node_sets={"z0": [0, 2, 4, 6, 9]})
     assert mesh.metadata["dropped_tets"] == 1
     assert mesh.metadata["dropped_nodes"] == 1
     assert mesh.particles.n == 9 and mesh.tets.n == 12
     assert np.all(mesh.tets.volume > 0.0)
-    np.testing.assert_allclose(signed_tet_volume(mesh.particles.coords[mesh.tets.nodes]),
-                               mesh.tets.volume, rtol=1e-14)
+    np.testing.assert_allclose(
+        signed_tet_volume(mesh.particles.coords[mesh.tets.nodes]), mesh.tets.volume, rtol=1e-14
+    )
     np.testing.assert_allclose(mesh.tets.volume.sum(), 1.0, rtol=1e-14)
     np.testing.assert_array_equal(mesh.node_sets["z0"], [0, 2, 4, 6])
     assert mesh.face_sets["z0"].size == 2
-    np.testing.assert_allclose(mesh.boundary_faces.normal[mesh.face_sets["z0"]],
-                               [[0.0, 0, -1.0]] * 2, atol=1e-15)
+    np.testing.assert_allclose(
+        mesh.boundary_faces.normal[mesh.face_sets["z0"]], [[0.0, 0, -1.0]] * 2, atol=1e-15
+    )
     assert mesh.boundary_faces.n == 12
 
 
@@ -237,12 +264,18 @@ def test_near_sliver_stays_finite():
     geometry everywhere: no NaN or zero division reaches a solver."""
     rng = np.random.default_rng(0)
     base = np.array([[0.4, 0.4, 0.5], [0.6, 0.4, 0.5], [0.4, 0.6, 0.5], [0.6, 0.6, 0.5 + 1e-7]])
-    pts = np.vstack([base, rng.random((30, 3)) * [1, 1, 0.3], rng.random((30, 3)) * [1, 1, 0.3]
-                     + [0, 0, 0.7]])
+    pts = np.vstack(
+        [base, rng.random((30, 3)) * [1, 1, 0.3], rng.random((30, 3)) * [1, 1, 0.3] + [0, 0, 0.7]]
+    )
     mesh = mesh_from_nodes(pts, np.full(pts.shape[0], 0.01))
     assert mesh.tets.volume.min() / mesh.tets.volume.mean() < 1e-4  # the sliver is there
-    for arr in (mesh.flow.length, mesh.flow.face_area, mesh.facets.area,
-                mesh.particles.cell_volume, mesh.flow.facet_length[mesh.flow.facets >= 0]):
+    for arr in (
+        mesh.flow.length,
+        mesh.flow.face_area,
+        mesh.facets.area,
+        mesh.particles.cell_volume,
+        mesh.flow.facet_length[mesh.flow.facets >= 0],
+    ):
         assert np.all(np.isfinite(arr)) and np.all(arr > 0.0)
     np.testing.assert_allclose(mesh.flow.volume.sum(), mesh.tets.volume.sum(), rtol=1e-12)
 

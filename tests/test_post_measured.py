@@ -44,7 +44,7 @@ def terzaghi_text(mode: int, constants: str | None = None) -> str:
     text = text.replace("d_min = 0.010", "d_min = 0.020").replace("d_max = 0.020", "d_max = 0.040")
     text = text[: text.index("[sweep]")]
     if constants is not None:
-        text = text.replace("[post]\n", f"[post]\nconstants = \"{constants}\"\n")
+        text = text.replace("[post]\n", f'[post]\nconstants = "{constants}"\n')
     return text
 
 
@@ -79,8 +79,12 @@ def test_option_is_read():
         assert s.constants_source == "measured"
     cyl = _with_post_key(REPO / "cases/hollow_cylinder.toml", 'constants = "measured"')
     assert from_text(cyl, "c.toml").post.setup["constants"] == "measured"
-    assert from_text((REPO / "cases/hollow_cylinder.toml").read_text(),
-                     "c.toml").post.setup["constants"] == "affine"
+    assert (
+        from_text((REPO / "cases/hollow_cylinder.toml").read_text(), "c.toml").post.setup[
+            "constants"
+        ]
+        == "affine"
+    )
     hf = _with_post_key(REPO / "cases/hydrofrac.toml", 'constants = "measured"')
     assert from_text(hf, "h.toml").post.setup["constants"] == "measured"
 
@@ -112,8 +116,9 @@ def test_measured_reference_is_the_columns_own(ci, tmp_path):
     H_aff, H, b_m, b = s.constants.oedometric_modulus, m["H"], m["b_m"], s.constants.b
     M, mob = s.constants.M_b, s.constants.mobility
     # the column against the oedometer (other supports, other code path)
-    H_oedo = oedometer_moduli(mesh, lattice(mesh), case.mech.material.E0,
-                              case.mech.material.alpha)[2]
+    H_oedo = oedometer_moduli(mesh, lattice(mesh), case.mech.material.E0, case.mech.material.alpha)[
+        2
+    ]
     assert abs(H / H_oedo - 1.0) < 0.01
     assert abs(H / H_aff - 1.0) > 0.002 and abs(H_oedo / H_aff - 1.0) > 0.002
     assert 0.0 < b_m < b
@@ -121,23 +126,26 @@ def test_measured_reference_is_the_columns_own(ci, tmp_path):
     t_star, L = s.load, col.L
     assert mea.norm(1, t_star) == pytest.approx(b * M * t_star / (H + b_m * b * M), rel=1e-12)
     assert mea.constants.consolidation_coefficient == pytest.approx(
-        mob / (1.0 / M + b_m * b / H), rel=1e-12)
+        mob / (1.0 / M + b_m * b / H), rel=1e-12
+    )
     kw = dict(mode=1, load=t_star, L=L, rise_time=0.0)
     late = 1e3 * 4 * L**2 / mea.constants.consolidation_coefficient
     assert float(mea.displacement(0.0, late, **kw)) == pytest.approx(t_star * L / H, rel=1e-9)
-    assert float(mea.displacement(0.0, late, **kw) / aff.displacement(0.0, late, **kw)) == \
-        pytest.approx(H_aff / H, rel=1e-9)
+    assert float(
+        mea.displacement(0.0, late, **kw) / aff.displacement(0.0, late, **kw)
+    ) == pytest.approx(H_aff / H, rel=1e-9)
     # undrained: p0 in the interior right after the step
     early = 1e-6 * 4 * L**2 / mea.constants.consolidation_coefficient
-    assert float(mea.pressure(0.5 * L, early, **kw)) == pytest.approx(mea.norm(1, t_star),
-                                                                      rel=1e-9)
+    assert float(mea.pressure(0.5 * L, early, **kw)) == pytest.approx(mea.norm(1, t_star), rel=1e-9)
     # mode 2: the drained rise is b_m p* L / H (the storage's b does not enter it)
     _, s2, col2, refs2 = _refs(2, mesh, tmp_path)
     kw2 = dict(mode=2, load=s2.load, L=L, rise_time=0.0)
     assert float(refs2["measured"].displacement(0.0, late, **kw2)) == pytest.approx(
-        -b_m * s2.load * L / H, rel=1e-9)
-    assert float(refs2["measured"].pressure(0.5 * L, late, **kw2)) == pytest.approx(s2.load,
-                                                                                    rel=1e-9)
+        -b_m * s2.load * L / H, rel=1e-9
+    )
+    assert float(refs2["measured"].pressure(0.5 * L, late, **kw2)) == pytest.approx(
+        s2.load, rel=1e-9
+    )
 
 
 def test_measured_constants_are_cached_in_the_run_folder(ci, tmp_path, monkeypatch):
@@ -147,6 +155,7 @@ def test_measured_constants_are_cached_in_the_run_folder(ci, tmp_path, monkeypat
 
     def boom(*a, **k):
         raise AssertionError("recomputed although cached")
+
     monkeypatch.setattr(column_mod, "column_constants", boom)
     again = _refs(1, mesh, tmp_path)[3]["measured"].source
     assert again == first
@@ -169,8 +178,7 @@ def _synthetic_run(d: Path, text: str, mesh, mesh_path: Path, ref: T.Reference, 
     tp = mesh.tets.tet_point
     kw = dict(mode=s.mode, load=s.load, L=col.L, rise_time=s.rise_time)
     z_u, z_p = col.depth(x), col.depth(tp)
-    disp = np.stack([-np.outer(ref.displacement(z_u, t * s.k_time, **kw), col.normal)
-                     for t in tm])
+    disp = np.stack([-np.outer(ref.displacement(z_u, t * s.k_time, **kw), col.normal) for t in tm])
     pres = np.stack([ref.pressure(z_p, t * s.k_time, **kw) for t in tm])
     with h5py.File(d / "mech.h5", "w") as h:
         h["time"] = tm
@@ -197,13 +205,15 @@ def test_errors_json_holds_both_sets(ci, tmp_path, mode):
     assert set(e["references"]) == {"affine", "measured"}
     assert e["times"] == e["references"]["measured"]["times"]
     kw = dict(mode=mode, load=s.load, L=col.L, rise_time=s.rise_time)
-    for tm, ta in zip(e["references"]["measured"]["times"], e["references"]["affine"]["times"],
-                      strict=True):
+    for tm, ta in zip(
+        e["references"]["measured"]["times"], e["references"]["affine"]["times"], strict=True
+    ):
         assert tm["pressure_rel_l2"] < 1e-9 and tm["settlement_rel_err"] < 1e-9
         t = tm["time_s"]
-        ratio = float(refs["measured"].displacement(0.0, t, **kw)
-                      / refs["affine"].displacement(0.0, t, **kw))
-        assert abs(ratio - 1.0) > 2e-3          # the sets differ on this mesh
+        ratio = float(
+            refs["measured"].displacement(0.0, t, **kw) / refs["affine"].displacement(0.0, t, **kw)
+        )
+        assert abs(ratio - 1.0) > 2e-3  # the sets differ on this mesh
         assert ta["settlement_rel_err"] == pytest.approx(abs(ratio - 1.0), rel=1e-9)
     # the same folder as affine primary: the columns swap, the numbers stay
     aff_text = terzaghi_text(mode)

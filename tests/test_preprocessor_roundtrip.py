@@ -50,8 +50,7 @@ def test_round_trip(mesh, exported, tmp_path):
     assert exact.fingerprint == mesh.fingerprint
     # in the workbench's mm, x / 1e-3 * 1e-3 may move the last bit: rtol 4 ulp
     back = lp.read_preprocessor(exported, "LDPMgeo000")
-    np.testing.assert_allclose(back.particles.coords, mesh.particles.coords, rtol=1e-15,
-                               atol=0)
+    np.testing.assert_allclose(back.particles.coords, mesh.particles.coords, rtol=1e-15, atol=0)
     assert back.counts == mesh.counts
     np.testing.assert_array_equal(back.tets.nodes, mesh.tets.nodes)
     np.testing.assert_array_equal(back.particles.diameter, mesh.particles.diameter)
@@ -81,8 +80,12 @@ def test_exported_facets_follow_preprocessor_conventions(mesh, exported):
     tri_n = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
     assert np.all(np.einsum("ij,ij->i", tri_n, p) > 0)
     # the face point (not the tet point, not on the edge) is coplanar with the expected face
-    others = np.array([[q for q in range(4) if q not in (a, b)]
-                       for a, b in zip(lp.EDGE_A, lp.EDGE_B, strict=True)])
+    others = np.array(
+        [
+            [q for q in range(4) if q not in (a, b)]
+            for a, b in zip(lp.EDGE_A, lp.EDGE_B, strict=True)
+        ]
+    )
     face_node = np.where(k % 2 == 0, others[k, 1], others[k, 0])
     xf = x[tn[t, face_node]]
     order, _ = lp.preprocessor_order(mesh)
@@ -91,11 +94,11 @@ def test_exported_facets_follow_preprocessor_conventions(mesh, exported):
     scale = np.linalg.norm(xb - xa, axis=1) ** 3
     assert np.all(coplanar <= 1e-9 * scale)
     # the 24 pyramids fill each tet
-    np.testing.assert_allclose(f["volume"].reshape(n_t, 12).sum(axis=1), mesh.tets.volume,
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        f["volume"].reshape(n_t, 12).sum(axis=1), mesh.tets.volume, rtol=1e-12
+    )
     np.testing.assert_allclose(f["centroid"], mesh.facets.centroid[order], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(f["projected_area"], mesh.facets.projected_area[order],
-                               rtol=1e-12)
+    np.testing.assert_allclose(f["projected_area"], mesh.facets.projected_area[order], rtol=1e-12)
 
 
 HAND_NODES = """// Node Data File
@@ -133,7 +136,7 @@ def _hand(tmp_path, tets=HAND_TETS, particles=HAND_PARTICLES):
 def test_reads_hand_written_files(tmp_path):
     m = lp.read_preprocessor(_hand(tmp_path), "g", unit="mm")
     assert m.counts["tets"] == 1 and m.counts["facets"] == 12
-    np.testing.assert_allclose(m.tets.volume.sum(), 0.03 ** 3 / 6, rtol=1e-12)
+    np.testing.assert_allclose(m.tets.volume.sum(), 0.03**3 / 6, rtol=1e-12)
     np.testing.assert_allclose(m.particles.diameter, [0.012, 0.01, 0.01, 0.01], rtol=1e-15)
 
 
@@ -156,9 +159,9 @@ def test_paper_deck_travels_through_preprocessor_files(tmp_path):
     p = paper_deck("terzaghi")
     m = decks.import_deck(p)
     lp.write_preprocessor(m, tmp_path, "prism_100mmx500mm")
-    back = lp.read_preprocessor(tmp_path, "prism_100mmx500mm",
-                                node_sets=m.node_sets)
+    back = lp.read_preprocessor(tmp_path, "prism_100mmx500mm", node_sets=m.node_sets)
     assert back.fingerprint == m.fingerprint
     assert back.counts == {**m.counts}
-    assert {k: len(v) for k, v in back.face_sets.items()} == \
-        {k: len(v) for k, v in m.face_sets.items()}
+    assert {k: len(v) for k, v in back.face_sets.items()} == {
+        k: len(v) for k, v in m.face_sets.items()
+    }

@@ -18,9 +18,14 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def check(case, cwd):
-    return subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--check"],
-                          cwd=cwd, capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, PYTHONPATH=str(REPO)))
+    return subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--check"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, PYTHONPATH=str(REPO)),
+    )
 
 
 @pytest.mark.slow
@@ -29,8 +34,7 @@ def test_check_estimates_and_runs_nothing(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "nothing was run" in p.stderr
     assert not (tmp_path / "results").exists()
-    m = re.search(r"about ([0-9.e+]+) particles, ([0-9.e+]+) tets, ([0-9.e+]+) facets",
-                  p.stderr)
+    m = re.search(r"about ([0-9.e+]+) particles, ([0-9.e+]+) tets, ([0-9.e+]+) facets", p.stderr)
     particles, tets, facets = (float(x) for x in m.groups())
     assert abs(particles / 1183 - 1) < 0.2 and abs(tets / 5668 - 1) < 0.2
     assert abs(facets / 68016 - 1) < 0.2
@@ -41,7 +45,8 @@ def test_check_estimates_and_runs_nothing(tmp_path):
 @pytest.mark.slow
 def test_check_of_a_bad_case_exits_3_naming_the_key(tmp_path):
     bad = tmp_path / "bad.toml"
-    bad.write_text((REPO / "cases" / "terzaghi_mode1.toml").read_text()
-                   .replace("E0 = 2.15e10", "E0 = nan"))
+    bad.write_text(
+        (REPO / "cases" / "terzaghi_mode1.toml").read_text().replace("E0 = 2.15e10", "E0 = nan")
+    )
     p = check(bad, tmp_path)
     assert p.returncode == 3 and "mech.material.E0" in p.stderr, p.stderr

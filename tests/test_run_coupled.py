@@ -35,13 +35,12 @@ pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parent.parent
 T_SIM = 1.0e-3
 N_SYNC = 10
-P0 = 1.0e6           # [Pa] initial pore pressure of the undrained case
-M_B = 1.0e10         # [Pa] Biot modulus
-E0 = 3.0e10          # [Pa]
-B = 0.5              # Biot coefficient of the coupled cases
+P0 = 1.0e6  # [Pa] initial pore pressure of the undrained case
+M_B = 1.0e10  # [Pa] Biot modulus
+E0 = 3.0e10  # [Pa]
+B = 0.5  # Biot coefficient of the coupled cases
 
-MESH = prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02,
-                       volume_fraction=0.4)
+MESH = prism_mesh_toml((0.04, 0.04, 0.08), seed=3, d_min=0.01, d_max=0.02, volume_fraction=0.4)
 
 
 def mech_section(b, bcs, load=""):
@@ -77,9 +76,11 @@ output_times = [{outs}]
 def undrained_case(scheme):
     """No load, no flux: the flow's uniform initial pressure P0 expands the solid
     (rollers on left, front, bottom; the rest free), which lowers the pressure."""
-    return ("[case]\nname = 'undrained'\n" + MESH
-            + mech_section(B, [("left", "ux"), ("front", "uy"), ("bottom", "uz")])
-            + f"""
+    return (
+        "[case]\nname = 'undrained'\n"
+        + MESH
+        + mech_section(B, [("left", "ux"), ("front", "uy"), ("bottom", "uz")])
+        + f"""
 [flow.material]
 rho_f = 1000.0
 mu_f = 1.0e-3
@@ -88,7 +89,9 @@ kappa_0 = 0.0
 M_b = {M_B}
 [flow.initial]
 p = {P0}
-""" + coupling(scheme))
+"""
+        + coupling(scheme)
+    )
 
 
 def drained_case(scheme, b, n_sync=N_SYNC):
@@ -106,10 +109,15 @@ value = 1.0e6
 history = "ramp"
 rise_time = {t_sim}
 """
-    return ("[case]\nname = 'drained'\n" + MESH
-            + mech_section(b, [("left", "ux"), ("right", "ux"), ("front", "uy"),
-                               ("back", "uy"), ("bottom", "uz")], load)
-            + f"""
+    return (
+        "[case]\nname = 'drained'\n"
+        + MESH
+        + mech_section(
+            b,
+            [("left", "ux"), ("right", "ux"), ("front", "uy"), ("back", "uy"), ("bottom", "uz")],
+            load,
+        )
+        + f"""
 [flow.material]
 rho_f = 1000.0
 mu_f = 1.0e-3
@@ -122,13 +130,16 @@ kind = "pressure"
 history = "ramp"
 value = 1.0e5
 rise_time = 0.5
-""" + coupling(scheme, k_time=0.5 / t_sim, n_sync=n_sync))
+"""
+        + coupling(scheme, k_time=0.5 / t_sim, n_sync=n_sync)
+    )
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory):
-    e = dict(os.environ, OPENBLAS_NUM_THREADS="1",
-             MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache")))
+    e = dict(
+        os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache"))
+    )
     e["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), e.get("PYTHONPATH", "")]))
     return e
 
@@ -137,15 +148,21 @@ def launch(env, tmp, name, text, cmd):
     case = tmp / f"{name}.toml"
     case.write_text(text)
     out = tmp / name
-    p = subprocess.run([sys.executable, "-m", *cmd(case, out)], env=env, capture_output=True,
-                       text=True, timeout=120)
+    p = subprocess.run(
+        [sys.executable, "-m", *cmd(case, out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     return out, p.stderr
 
 
 def mldpm_run(env, tmp, name, text):
-    return launch(env, tmp, name, text,
-                  lambda case, out: ["coupler_cli", str(case), "--out", str(out)])
+    return launch(
+        env, tmp, name, text, lambda case, out: ["coupler_cli", str(case), "--out", str(out)]
+    )
 
 
 def read(out):
@@ -173,8 +190,11 @@ def read_one(out, role):
 @pytest.fixture(scope="module")
 def undrained(env, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("undrained")
-    return {s: (read(out), out, log) for s in ("jacobi", "gauss-seidel")
-            for out, log in [mldpm_run(env, tmp, s, undrained_case(s))]}
+    return {
+        s: (read(out), out, log)
+        for s in ("jacobi", "gauss-seidel")
+        for out, log in [mldpm_run(env, tmp, s, undrained_case(s))]
+    }
 
 
 @pytest.mark.parametrize("scheme", ["jacobi", "gauss-seidel"])
@@ -241,8 +261,13 @@ def one_way(env, tmp_path_factory):
         runs[scheme, 0.0, N_SYNC] = read(out)
     text = drained_case("jacobi", 0.0)
     for role, module in (("mech", "mech_solver"), ("flow", "flow_solver")):
-        out, _ = launch(env, tmp, f"alone-{role}", text,
-                        lambda case, out, m=module: [m, str(case), "--out", str(out)])
+        out, _ = launch(
+            env,
+            tmp,
+            f"alone-{role}",
+            text,
+            lambda case, out, m=module: [m, str(case), "--out", str(out)],
+        )
         runs["alone", role] = read_one(out, role)
     return runs
 
@@ -263,6 +288,5 @@ def test_b_zero_coupled_equals_the_one_way_runs(one_way, scheme):
     np.testing.assert_array_equal(t_f, r["t_flow"])
     np.testing.assert_allclose(r["u"], u_alone, rtol=0, atol=1e-9 * np.abs(u_alone).max())
     nt = r["p"].shape[1]
-    np.testing.assert_allclose(r["p"], p_alone[:, :nt], rtol=0,
-                               atol=1e-9 * np.abs(p_alone).max())
+    np.testing.assert_allclose(r["p"], p_alone[:, :nt], rtol=0, atol=1e-9 * np.abs(p_alone).max())
     assert np.abs(u_alone).max() > 1e-7 and np.abs(p_alone[:, :nt]).max() > 1e4

@@ -24,19 +24,25 @@ pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parent.parent
 DEMO = REPO / "cases" / "demo.toml"
-L = 0.1        # column height [m]
-LOAD = 1.0e6   # t* [Pa]
-RISE = 0.2     # load rise time [s, flow time] = 5e-4 s mech x k_time 400
+L = 0.1  # column height [m]
+LOAD = 1.0e6  # t* [Pa]
+RISE = 0.2  # load rise time [s, flow time] = 5e-4 s mech x k_time 400
 
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo") / "out"
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1",
-               MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache")))
+    env = dict(
+        os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache"))
+    )
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH", "")]))
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(DEMO), "--out", str(out)],
-                       env=env, capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(DEMO), "--out", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stdout + p.stderr
     return out, p.stderr
 
@@ -50,8 +56,18 @@ def test_demo_runs_coupled_in_under_a_minute(demo):
     assert s["wall"] < 60.0, s["wall"]
     c = s["counts"]
     assert (c["particles"], c["tets"], c["facets"]) == (223, 878, 10536)  # as the case says
-    for name in ("mech.h5", "flow.h5", "mech.xdmf", "flow.xdmf", "mech.log", "flow.log",
-                 "case.toml", "profiles.csv", "errors.json", "terzaghi_profiles.png"):
+    for name in (
+        "mech.h5",
+        "flow.h5",
+        "mech.xdmf",
+        "flow.xdmf",
+        "mech.log",
+        "flow.log",
+        "case.toml",
+        "profiles.csv",
+        "errors.json",
+        "terzaghi_profiles.png",
+    ):
         assert (out / name).is_file(), name
     assert "post: failed" not in log
     assert set(s["wait_share"]) == {"mech", "flow"}
@@ -67,8 +83,9 @@ def test_demo_consolidates_like_terzaghi(demo):
     t = 0.2 s on (measured <= 2.5 %). The tolerances cover a coarse mesh (about
     seven particles over the height) and 20 coupling steps."""
     out, _ = demo
-    c = PoroelasticConstants.from_ldpm(E0=2.15e10, alpha=0.3, b=0.5, M_b=2.0e10,
-                                       kappa_0=1.0e-15, mu_f=1.0e-3)
+    c = PoroelasticConstants.from_ldpm(
+        E0=2.15e10, alpha=0.3, b=0.5, M_b=2.0e10, kappa_0=1.0e-15, mu_f=1.0e-3
+    )
     p0 = c.loading_efficiency * LOAD
     with h5py.File(out / "flow.h5") as f, h5py.File(out / "mech.h5") as m:
         nt = m["mesh/tets"].shape[0]

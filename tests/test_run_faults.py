@@ -32,8 +32,13 @@ def start(env, tmp, scheme="jacobi"):  # noqa: F811
     case = tmp / "long.toml"
     case.write_text(drained_case(scheme, B, N))
     out = tmp / "out"
-    p = subprocess.Popen([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     return p, out
 
 
@@ -44,8 +49,12 @@ def past_sync(out, role, k):
 
 def solver_pids(p):
     kids = children_of(p.pid)
-    return {role: pid for role in ("mech", "flow") for pid, cmd in kids.items()
-            if f"-m {role}_solver" in cmd}
+    return {
+        role: pid
+        for role in ("mech", "flow")
+        for pid, cmd in kids.items()
+        if f"-m {role}_solver" in cmd
+    }
 
 
 def assert_clean(pids, fifo):
@@ -76,6 +85,7 @@ def test_kill_9_of_a_real_solver(env, tmp_path, victim):  # noqa: F811
         wait_for(lambda: past_sync(out, "mech", 5) and past_sync(out, "flow", 5), timeout=60)
         seen.update(pids=solver_pids(p), fifo=fifo_dir_of(p))
         os.kill(seen["pids"][victim], signal.SIGKILL)
+
     _, err, dt = after(p, kill, timeout=60)
     pids, fifo = seen["pids"], seen["fifo"]
     assert p.returncode != 0 and dt < 10.0, (p.returncode, dt, err)
@@ -101,13 +111,16 @@ def test_sigint_stops_both_real_solvers(env, tmp_path):  # noqa: F811
         wait_for(lambda: past_sync(out, "mech", 5) and past_sync(out, "flow", 5), timeout=60)
         seen.update(pids=solver_pids(p), fifo=fifo_dir_of(p))
         p.send_signal(signal.SIGINT)
+
     _, err, _ = after(p, interrupt, timeout=60)
     pids, fifo = seen["pids"], seen["fifo"]
     assert p.returncode == EXIT_INTERRUPT, err
     line = next(ln for ln in err.splitlines() if "mldpm-run: interrupted;" in ln)
     for role in ("mech", "flow"):
-        assert (f"{role} exit code 130 (interrupted)" in line
-                or f"{role} exit code 8 (peer aborted)" in line), line
+        assert (
+            f"{role} exit code 130 (interrupted)" in line
+            or f"{role} exit code 8 (peer aborted)" in line
+        ), line
     assert "exit code 130" in line
     for role in ("mech", "flow"):
         log = (out / f"{role}.log").read_text()

@@ -59,13 +59,13 @@ def driver(out: str) -> None:
     comm = MPI.COMM_WORLD
     case = _fracturing_case()
     mesh = build_mesh(Case.from_text(MESH))
-    rng = np.random.default_rng(0)                     # the same numbers on every rank
+    rng = np.random.default_rng(0)  # the same numbers on every rank
     p_start, p_target = rng.uniform(0, 1e6, (2, mesh.tets.n))
 
     def new_solver():
         s = DistributedMechSolver(case, mesh, None, comm=comm)
         s.initialize()
-        s.hold_next_window_pressure = True             # as the implicit scheme sets it
+        s.hold_next_window_pressure = True  # as the implicit scheme sets it
         return s
 
     def window(s):
@@ -107,7 +107,7 @@ if __name__ == "__main__" and len(sys.argv) > 1 and sys.argv[1] == "--driver":
         from mpi4py import MPI
 
         traceback.print_exc()
-        MPI.COMM_WORLD.Abort(1)                          # never leave a peer waiting
+        MPI.COMM_WORLD.Abort(1)  # never leave a peer waiting
     sys.exit(0)
 
 # ---------------------------------------------------------------------- tests
@@ -128,7 +128,7 @@ def _validate(text: str, ranks: int | None = None, mech_module: str = "mech_solv
     from coupler_cli.run import validate
     from mldpm_case import Case
 
-    doc = Case.from_text(text + drained_case("implicit", B), "case.toml")   # text: top level
+    doc = Case.from_text(text + drained_case("implicit", B), "case.toml")  # text: top level
     return validate(doc, {"mech": mech_module, "flow": "flow_solver"}, ranks)
 
 
@@ -140,34 +140,57 @@ def test_parallel_section_and_option():
     plan = _validate("")
     assert plan.mech_ranks == 1 and plan.case.parallel is None
     serial = _child_command(plan, "mech", Path("c.toml"), Path("o"), Path("m.h5"), Path("f"), 8)
-    assert serial == [sys.executable, "-m", "mech_solver", "c.toml", "--out", "o", "--mesh",
-                      "m.h5", "--coupled", "f", "--resume-from", "8"]
+    assert serial == [
+        sys.executable,
+        "-m",
+        "mech_solver",
+        "c.toml",
+        "--out",
+        "o",
+        "--mesh",
+        "m.h5",
+        "--coupled",
+        "f",
+        "--resume-from",
+        "8",
+    ]
     plan = _validate('[parallel]\nmech_ranks = 3\npartition = "rcb"\n')
     assert (plan.mech_ranks, plan.partition) == (3, "rcb")
     assert plan.case.parallel.mech_ranks == 3
     assert _validate("[parallel]\nmech_ranks = 3\n", ranks=2).mech_ranks == 2
     cmd = _child_command(plan, "mech", Path("c.toml"), Path("o"), Path("m.h5"), Path("f"), 8)
     assert cmd[1:3] == ["-n", "3"] and cmd[3:6] == [sys.executable, "-m", "mech_solver.parallel"]
-    for flag, value in (("--partition", "rcb"), ("--mesh", "m.h5"), ("--out", "o"),
-                        ("--coupled", "f"), ("--resume-from", "8")):
+    for flag, value in (
+        ("--partition", "rcb"),
+        ("--mesh", "m.h5"),
+        ("--out", "o"),
+        ("--coupled", "f"),
+        ("--resume-from", "8"),
+    ):
         assert cmd[cmd.index(flag) + 1] == value, (flag, cmd)
     flow = _child_command(plan, "flow", Path("c.toml"), Path("o"), None, Path("f"), None)
     assert flow[:3] == [sys.executable, "-m", "flow_solver"]
 
 
-@pytest.mark.parametrize("text,ranks,words", [
-    ("[parallel]\nmech_ranks = 0\n", None, "[parallel] mech_ranks: must be >= 1"),
-    ('[parallel]\nmech_ranks = "2"\n', None, "[parallel] mech_ranks: must be an integer"),
-    ("[parallel]\nmech_ranks = 1.5\n", None, "[parallel] mech_ranks: must be an integer"),
-    ('[parallel]\npartition = "scotch"\n', None, "[parallel] partition: must be one of"),
-    ("[parallel]\nmech_rank = 2\n", None, "[parallel] mech_rank: unknown key; did you mean "
-                                          "'mech_ranks'?"),
-    ("parallel = 2\n", None, "[parallel] must be a table"),
-    ("", 0, "--mech-ranks = 0: must be in 1..65536"),
-    ("", 2, None),
-])
+@pytest.mark.parametrize(
+    "text,ranks,words",
+    [
+        ("[parallel]\nmech_ranks = 0\n", None, "[parallel] mech_ranks: must be >= 1"),
+        ('[parallel]\nmech_ranks = "2"\n', None, "[parallel] mech_ranks: must be an integer"),
+        ("[parallel]\nmech_ranks = 1.5\n", None, "[parallel] mech_ranks: must be an integer"),
+        ('[parallel]\npartition = "scotch"\n', None, "[parallel] partition: must be one of"),
+        (
+            "[parallel]\nmech_rank = 2\n",
+            None,
+            "[parallel] mech_rank: unknown key; did you mean 'mech_ranks'?",
+        ),
+        ("parallel = 2\n", None, "[parallel] must be a table"),
+        ("", 0, "--mech-ranks = 0: must be in 1..65536"),
+        ("", 2, None),
+    ],
+)
 def test_bad_parallel_values_are_case_errors(text, ranks, words):
-    if words is None:                      # the good case of the table, for contrast
+    if words is None:  # the good case of the table, for contrast
         assert _validate(text, ranks).mech_ranks == 2
         return
     with pytest.raises(CaseError) as e:
@@ -183,8 +206,12 @@ def test_ranks_need_the_real_mechanics():
 
 # ---------------------------------------------------------------------- on 2 ranks
 def _mpi_env():
-    return dict(os.environ, OPENBLAS_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
-                PYTHONPATH=os.pathsep.join([str(REPO), str(REPO / "tests")]))
+    return dict(
+        os.environ,
+        OPENBLAS_NUM_THREADS="1",
+        NUMBA_NUM_THREADS="1",
+        PYTHONPATH=os.pathsep.join([str(REPO), str(REPO / "tests")]),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -194,21 +221,24 @@ def two_ranks(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("ckpt") / "two.npz"
     cmd = mpiexec_command(2, "x")[:3] + [sys.executable, __file__, "--driver", str(out)]
-    r = subprocess.run(cmd, cwd=REPO, env=_mpi_env(), capture_output=True, text=True,
-                       timeout=TIMEOUT)
+    r = subprocess.run(
+        cmd, cwd=REPO, env=_mpi_env(), capture_output=True, text=True, timeout=TIMEOUT
+    )
     assert r.returncode == 0, f"{r.stdout}\n{r.stderr[-3000:]}"
     return dict(np.load(out))
 
 
+@pytest.mark.slow  # MPI ranks under mpiexec (the fast tier leaves them out)
 def test_window_repeats_bit_identically_on_two_ranks(two_ranks):
     d = two_ranks
     assert int(d["ranks"]) == 2
-    assert d["pass1_opening"][:, 0].max() > 0.0             # the law did fracture
+    assert d["pass1_opening"][:, 0].max() > 0.0  # the law did fracture
     keys = ("u", "strain", "traction", "opening", "ev", "history")
     for k in keys:
         np.testing.assert_array_equal(d[f"pass1_{k}"], d[f"pass2_{k}"], err_msg=k)
 
 
+@pytest.mark.slow  # MPI ranks under mpiexec (the fast tier leaves them out)
 def test_restart_state_is_the_serial_layout_and_resumes_bit_identically(two_ranks):
     from test_mech_solver import MESH
 
@@ -220,7 +250,7 @@ def test_restart_state_is_the_serial_layout_and_resumes_bit_identically(two_rank
     serial = MechSolver(_fracturing_case(), build_mesh(Case.from_text(MESH)), None)
     serial.initialize()
     want = {k: np.asarray(v).shape for k, v in serial.save_state().items()}
-    got = {k[len("whole_"):]: v.shape for k, v in d.items() if k.startswith("whole_")}
+    got = {k[len("whole_") :]: v.shape for k, v in d.items() if k.startswith("whole_")}
     assert got == want
     np.testing.assert_array_equal(d["whole_scalars"][0], WINDOW)
     for k in ("u", "strain", "traction", "opening", "ev", "history"):
@@ -243,8 +273,9 @@ def test_restart_state_is_the_serial_layout_and_resumes_bit_identically(two_rank
 @pytest.fixture(scope="module")
 def run_env(tmp_path_factory):
     pytest.importorskip("mpi4py", reason="needs the mpi extra: pip install 'mldpm[mpi]'")
-    e = dict(os.environ, OPENBLAS_NUM_THREADS="1",
-             MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache")))
+    e = dict(
+        os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp_path_factory.mktemp("mesh-cache"))
+    )
     e["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), e.get("PYTHONPATH", "")]))
     return e
 
@@ -256,9 +287,14 @@ def _restart_case() -> str:
 
 
 def _mldpm_run(run_env, args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "coupler_cli", *map(str, args),
-                             "--mech-ranks", "2"], env=run_env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "coupler_cli", *map(str, args), "--mech-ranks", "2"],
+        env=run_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 def _descendants(pid: int) -> dict[int, str]:
@@ -284,11 +320,11 @@ def _alive(pid: int) -> bool:
         st = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return False
-    return st[st.rindex(")") + 2:][0] != "Z"
+    return st[st.rindex(")") + 2 :][0] != "Z"
 
 
-def test_killed_rank_ends_the_run_and_resume_on_two_ranks_equals_uninterrupted(run_env,
-                                                                                tmp_path):
+@pytest.mark.slow  # MPI ranks under mpiexec (the fast tier leaves them out)
+def test_killed_rank_ends_the_run_and_resume_on_two_ranks_equals_uninterrupted(run_env, tmp_path):
     from test_run_coupled import read
 
     case = tmp_path / "drained.toml"
@@ -306,15 +342,20 @@ def test_killed_rank_ends_the_run_and_resume_on_two_ranks_equals_uninterrupted(r
     try:
         deadline = time.monotonic() + TIMEOUT
         while not ((ck / "mech-00000008.h5").exists() and (ck / "flow-00000008.h5").exists()):
-            assert p.poll() is None, "the run ended before its second checkpoint: " + \
-                p.stderr.read()
+            assert p.poll() is None, (
+                "the run ended before its second checkpoint: " + p.stderr.read()
+            )
             assert time.monotonic() < deadline, "no second checkpoint"
             time.sleep(0.005)
         procs = _descendants(p.pid)
-        ranks = sorted(k for k, c in procs.items() if "-m mech_solver.parallel" in c
-                       and "mpiexec" not in c)
-        fifo = Path(next(c for c in procs.values() if "-m flow_solver" in c)
-                    .split("--coupled ")[1].split()[0])
+        ranks = sorted(
+            k for k, c in procs.items() if "-m mech_solver.parallel" in c and "mpiexec" not in c
+        )
+        fifo = Path(
+            next(c for c in procs.values() if "-m flow_solver" in c)
+            .split("--coupled ")[1]
+            .split()[0]
+        )
         assert len(ranks) == 2, procs
         victim = ranks[-1]
         t0 = time.monotonic()
@@ -326,8 +367,10 @@ def test_killed_rank_ends_the_run_and_resume_on_two_ranks_equals_uninterrupted(r
             p.kill()
     assert p.returncode != 0 and took < KILL_BOUND, (p.returncode, took, err[-2000:])
     assert "the mech solver failed" in err, err[-3000:]
-    assert (f"an MPI rank of the mechanics (pid {victim}) ended: Killed (signal 9); mpiexec "
-            "ended the other ranks") in err, err[-3000:]
+    assert (
+        f"an MPI rank of the mechanics (pid {victim}) ended: Killed (signal 9); mpiexec "
+        "ended the other ranks"
+    ) in err, err[-3000:]
     assert "flow: exit code 5 (lost peer)" in err, err[-3000:]
     left = [pid for pid in procs if _alive(pid)]
     assert not left, {pid: procs[pid] for pid in left}

@@ -23,21 +23,33 @@ pytestmark = pytest.mark.slow
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 ENV = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(HERE)]))
-FAKES = ["--mech-module", "fake_solvers.mech", "--flow-module", "fake_solvers.flow",
-         "--pythonpath", str(HERE)]
+FAKES = [
+    "--mech-module",
+    "fake_solvers.mech",
+    "--flow-module",
+    "fake_solvers.flow",
+    "--pythonpath",
+    str(HERE),
+]
 
 
 def write_case(tmp_path, body="", coupling="", name="fake"):
     p = tmp_path / f"{name}.toml"
-    p.write_text(f"[case]\nname = '{name}'\n[coupling]\nt_sim = 2.0\nn_sync = 20\n"
-                 f"n_output = 20\n{coupling}\n[fake]\n{body}\n")
+    p.write_text(
+        f"[case]\nname = '{name}'\n[coupling]\nt_sim = 2.0\nn_sync = 20\n"
+        f"n_output = 20\n{coupling}\n[fake]\n{body}\n"
+    )
     return p
 
 
 def start(case, out, *extra, modules=FAKES):
     return subprocess.Popen(
         [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out), *modules, *extra],
-        env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def run(case, out, *extra, timeout=60, modules=FAKES):
@@ -63,8 +75,9 @@ def assert_clean(s):
     """No child left, no FIFO left."""
     for role, proc in s["processes"].items():
         assert proc["exit_code"] is not None, role
-        assert not Path(f"/proc/{proc['pid']}").exists() or \
-            "fake_solvers" not in Path(f"/proc/{proc['pid']}/cmdline").read_text(errors="replace")
+        assert not Path(f"/proc/{proc['pid']}").exists() or "fake_solvers" not in Path(
+            f"/proc/{proc['pid']}/cmdline"
+        ).read_text(errors="replace")
     for d in fifo_dirs(s):
         assert not d.exists(), f"FIFO dir {d} left behind"
 
@@ -128,12 +141,18 @@ def test_kill_9_of_a_child(tmp_path, victim):
     case = write_case(tmp_path, "step_sleep = 0.3\n")  # ~6 s run
     out = tmp_path / "out"
     p = start(case, out)
+
     def kill():
-        wait_for(lambda: (out / f"{victim}.jsonl").exists()
-                 and len((out / f"{victim}.jsonl").read_text().splitlines()) >= 2)
+        wait_for(
+            lambda: (
+                (out / f"{victim}.jsonl").exists()
+                and len((out / f"{victim}.jsonl").read_text().splitlines()) >= 2
+            )
+        )
         kids = children_of(p.pid)
         pid = next(k for k, cmd in kids.items() if f"fake_solvers.{victim}" in cmd)
         os.kill(pid, signal.SIGKILL)
+
     so, se, dt = after(p, kill)
     assert p.returncode != 0
     assert dt < 10.0, f"mldpm-run took {dt:.1f} s to notice"
@@ -163,16 +182,24 @@ def test_handshake_mismatch_exit_code(tmp_path):
     assert rc == EXIT_HANDSHAKE, text
     # both sides see the mismatch and exit 4; the one that ends first is reported,
     # in its own words (seen both ways when the machine is loaded)
-    assert ("mesh_fingerprint: mech has 'fake-mesh-1', flow has 'another-mesh'" in text
-            or "mesh_fingerprint: flow has 'another-mesh', mech has 'fake-mesh-1'" in text), text
+    assert (
+        "mesh_fingerprint: mech has 'fake-mesh-1', flow has 'another-mesh'" in text
+        or "mesh_fingerprint: flow has 'another-mesh', mech has 'fake-mesh-1'" in text
+    ), text
     assert_clean(summary(out))
 
 
 def test_peer_that_never_starts(tmp_path):
     case = write_case(tmp_path, coupling="[coupling.timeouts]\nopen = 1.5\n")
     out = tmp_path / "out"
-    mods = ["--mech-module", "fake_solvers.mech", "--flow-module", "fake_solvers.sleeper",
-            "--pythonpath", str(HERE)]
+    mods = [
+        "--mech-module",
+        "fake_solvers.mech",
+        "--flow-module",
+        "fake_solvers.sleeper",
+        "--pythonpath",
+        str(HERE),
+    ]
     t0 = time.monotonic()
     rc, text = run(case, out, modules=mods)
     assert rc == EXIT_TIMEOUT, text
@@ -186,8 +213,11 @@ def test_sigint_stops_both_cleanly(tmp_path):
     out = tmp_path / "out"
     p = start(case, out)
     try:
-        wait_for(lambda: (out / "flow.jsonl").exists()
-                 and (out / "flow.jsonl").read_text().count("\n") >= 1)
+        wait_for(
+            lambda: (
+                (out / "flow.jsonl").exists() and (out / "flow.jsonl").read_text().count("\n") >= 1
+            )
+        )
         p.send_signal(signal.SIGINT)
         so, se = p.communicate(timeout=30)
     finally:
@@ -207,6 +237,7 @@ def test_stale_run_dir_and_fifo_dir_do_not_block(tmp_path):
     out.mkdir()
     (out / ".mldpm-run.lock").write_text(str(dead.pid))
     import tempfile
+
     stale = Path(tempfile.mkdtemp(prefix="mldpm-ipc-"))
     os.mkfifo(stale / "mech_to_flow", 0o600)
     (stale / "owner.pid").write_text(str(dead.pid))
@@ -247,13 +278,17 @@ def test_one_way_mode_runs_one_solver(tmp_path):
 
 def test_sweep_runs_each_variant(tmp_path):
     case = write_case(tmp_path, "b = 0.5\n")
-    case.write_text(case.read_text() + '\n[sweep]\n"fake.b" = [0.0, 0.25]\n"coupling.n_sync" = [40]\n')
+    case.write_text(
+        case.read_text() + '\n[sweep]\n"fake.b" = [0.0, 0.25]\n"coupling.n_sync" = [40]\n'
+    )
     out = tmp_path / "sweep"
     rc, text = run(case, out, "--sweep", timeout=120)
     assert rc == 0, text
     res = json.loads((out / "sweep.json").read_text())
-    assert [r["values"] for r in res] == [{"fake.b": 0.0, "coupling.n_sync": 40},
-                                         {"fake.b": 0.25, "coupling.n_sync": 40}]
+    assert [r["values"] for r in res] == [
+        {"fake.b": 0.0, "coupling.n_sync": 40},
+        {"fake.b": 0.25, "coupling.n_sync": 40},
+    ]
     for r in res:
         assert r["exit_code"] == 0
         s = summary(out / r["dir"])
@@ -280,9 +315,16 @@ def test_children_die_with_the_orchestrator(tmp_path):
     assert fifo.exists()
     p.kill()
     p.wait(10)
-    wait_for(lambda: not any(Path(f"/proc/{k}").exists() and
-                             "fake_solvers" in Path(f"/proc/{k}/cmdline").read_text(errors="replace")
-                             for k in kids), timeout=10)
+    wait_for(
+        lambda: (
+            not any(
+                Path(f"/proc/{k}").exists()
+                and "fake_solvers" in Path(f"/proc/{k}/cmdline").read_text(errors="replace")
+                for k in kids
+            )
+        ),
+        timeout=10,
+    )
     rc, text = run(case, out)
     assert rc == 0, text
     assert not fifo.exists()
@@ -293,8 +335,11 @@ def test_a_live_peer_that_never_progresses_is_named(tmp_path):
     with [coupling.timeouts] step = 3 s the mech side stops waiting and names it
     (exit 7, the message says the flow solver is alive but has not reached the sync
     point), and mldpm-run blames the flow solver, within 3 s + the 5 s grace + slack."""
-    case = write_case(tmp_path, "hang_at_step = 3\nhang_role = 'flow'\n",
-                      "[coupling.timeouts]\nstep = 3.0\nio = 30.0\n")
+    case = write_case(
+        tmp_path,
+        "hang_at_step = 3\nhang_role = 'flow'\n",
+        "[coupling.timeouts]\nstep = 3.0\nio = 30.0\n",
+    )
     t0 = time.monotonic()
     code, out = run(case, tmp_path / "out", timeout=60)
     assert time.monotonic() - t0 < 25.0

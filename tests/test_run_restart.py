@@ -46,8 +46,13 @@ def _kill_after_second_checkpoint(run_env, tmp, name, text, victim):
     case = tmp / f"{name}.toml"
     case.write_text(text)
     out = tmp / name
-    proc = subprocess.Popen([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                            env=run_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        env=run_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     ck = out / "checkpoint"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
@@ -58,8 +63,11 @@ def _kill_after_second_checkpoint(run_env, tmp, name, text, victim):
         time.sleep(0.005)
     # the victim's pid, as its peer logged it at the init sync point
     peer = "flow" if victim == "mech" else "mech"
-    line = next(ln for ln in (out / f"{peer}.log").read_text().splitlines()
-                if ln.startswith(f"[{peer}] init sync ok with {victim} (pid "))
+    line = next(
+        ln
+        for ln in (out / f"{peer}.log").read_text().splitlines()
+        if ln.startswith(f"[{peer}] init sync ok with {victim} (pid ")
+    )
     os.kill(int(line.split("(pid ")[1].split(")")[0]), signal.SIGKILL)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode != 0, err
@@ -67,14 +75,24 @@ def _kill_after_second_checkpoint(run_env, tmp, name, text, victim):
 
 
 @pytest.mark.parametrize("scheme,victim", [("implicit", "mech"), ("jacobi", "flow")])
-def test_resume_after_kill_reproduces_the_uninterrupted_run(env, tmp_path, scheme,  # noqa: F811
-                                                            victim):
+def test_resume_after_kill_reproduces_the_uninterrupted_run(
+    env,  # noqa: F811  (the fixture imported above)
+    tmp_path,
+    scheme,
+    victim,
+):
     ref_out, _ = mldpm_run(env, tmp_path, f"ref-{scheme}", case_text(scheme))
     ref = read(ref_out)
-    case, out = _kill_after_second_checkpoint(env, tmp_path, f"killed-{scheme}",
-                                              case_text(scheme), victim)
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--resume", str(out)],
-                       env=env, capture_output=True, text=True, timeout=120)
+    case, out = _kill_after_second_checkpoint(
+        env, tmp_path, f"killed-{scheme}", case_text(scheme), victim
+    )
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--resume", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     assert "resuming" in p.stderr and "from the checkpoint of sync point" in p.stderr
     got = read(out)
@@ -89,15 +107,25 @@ def test_resume_refuses_a_changed_case_and_a_folder_without_checkpoints(env, tmp
     out, _ = mldpm_run(env, tmp_path, "done", case_text("jacobi"))
     changed = tmp_path / "changed.toml"
     changed.write_text(case_text("jacobi").replace("kappa_0 = 1.0e-15", "kappa_0 = 2.0e-15"))
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(changed), "--resume", str(out)],
-                       env=env, capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(changed), "--resume", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 3, p.stderr
     assert "case changed since the checkpoint" in p.stderr and "kappa_0 = 2.0e-15" in p.stderr
     bare = tmp_path / "bare.toml"
     bare.write_text(drained_case("jacobi", B, N))
     out2, _ = mldpm_run(env, tmp_path, "bare", drained_case("jacobi", B, N))
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(bare), "--resume", str(out2)],
-                       env=env, capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(bare), "--resume", str(out2)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 3 and "checkpoint_every" in p.stderr, p.stderr
 
 
@@ -111,25 +139,39 @@ def test_sigterm_checkpoints_the_current_window_and_resume_reproduces(env, tmp_p
     case = tmp_path / "term.toml"
     case.write_text(text)
     out = tmp_path / "term"
-    proc = subprocess.Popen([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     step = 0
     while time.monotonic() < deadline and step < 7:
         log = out / "flow.log"
         if log.exists():
-            steps = [json.loads(ln[len("@event "):]).get("step", 0)
-                     for ln in log.read_text().splitlines()
-                     if ln.startswith("@event ") and '"sync"' in ln]
+            steps = [
+                json.loads(ln[len("@event ") :]).get("step", 0)
+                for ln in log.read_text().splitlines()
+                if ln.startswith("@event ") and '"sync"' in ln
+            ]
             step = max(steps, default=0)
         time.sleep(0.005)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err[-2000:]
-    assert "after the checkpoint of sync point" in (out / "flow.log").read_text() + \
-        (out / "mech.log").read_text()
-    p = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--resume", str(out)],
-                       env=env, capture_output=True, text=True, timeout=120)
+    assert (
+        "after the checkpoint of sync point"
+        in (out / "flow.log").read_text() + (out / "mech.log").read_text()
+    )
+    p = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--resume", str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["resumed_from"] >= step - 2

@@ -33,7 +33,8 @@ pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location(
-    "coupling_convergence", REPO / "benchmarks" / "coupling_convergence.py")
+    "coupling_convergence", REPO / "benchmarks" / "coupling_convergence.py"
+)
 bench = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bench)
 
@@ -51,8 +52,9 @@ def tmp(tmp_path_factory):
 
 @pytest.fixture(scope="module", params=[1, 2], ids=["mode1", "mode2"])
 def implicit_rows(request, tmp):
-    return request.param, [bench.run_one(tmp, request.param, "ci", "implicit", n, 1.0,
-                                         timeout=600) for n in N_SYNC]
+    return request.param, [
+        bench.run_one(tmp, request.param, "ci", "implicit", n, 1.0, timeout=600) for n in N_SYNC
+    ]
 
 
 def test_implicit_error_does_not_grow_with_the_exchange_count(implicit_rows):

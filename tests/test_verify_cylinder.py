@@ -99,7 +99,9 @@ def test_errors_zero_for_the_analytical_fields(tmp_path):
     assert e["time_s"] == pytest.approx(2e-3 * case.data["coupling"]["k_time"])
     assert e["nu"] == pytest.approx(0.1, abs=1e-12)
     # the bore ring's mean displacement is the analytical bore displacement
-    assert e["displacement"]["bore_sim_m"] == pytest.approx(e["displacement"]["bore_ref_m"], rel=1e-12)
+    assert e["displacement"]["bore_sim_m"] == pytest.approx(
+        e["displacement"]["bore_ref_m"], rel=1e-12
+    )
 
 
 def test_errors_report_the_perturbation(tmp_path):
@@ -130,8 +132,12 @@ def test_sweep_groups_by_nu_and_b(tmp_path):
     results.append({"values": {"mesh.seed": 3}, "dir": "failed", "exit_code": 1})
     made = cylinder.run_sweep(case, tmp_path, results)
     names = {p.name for p in made}
-    assert {"cylinder_errors.json", "cylinder_errors.md", "cylinder_pressure.png",
-            "cylinder_displacement_nu0.1.png"} <= names
+    assert {
+        "cylinder_errors.json",
+        "cylinder_errors.md",
+        "cylinder_pressure.png",
+        "cylinder_displacement_nu0.1.png",
+    } <= names
     table = json.loads((tmp_path / "cylinder_errors.json").read_text())["table"]
     assert len(table) == 1 and table[0]["seeds"] == [1, 2]
     s = table[0]["u_inner_half_max_abs_rel"]
@@ -140,10 +146,14 @@ def test_sweep_groups_by_nu_and_b(tmp_path):
 
 def test_validate_needs_the_bore_load():
     """A case without the bore pressure load is refused before any work, naming the key."""
-    text = CASE.read_text().replace('kind = "pressure"\nset = "inner"', 'kind = "pressure"\nset = "outer"')
+    text = CASE.read_text().replace(
+        'kind = "pressure"\nset = "inner"', 'kind = "pressure"\nset = "outer"'
+    )
     with pytest.raises(CaseError, match=r"\[\[mech.load\]\].*inner"):
         cylinder.validate(_case(text))
-    bad = CASE.read_text().replace('benchmark = "hollow_cylinder"', 'benchmark = "hollow_cylinder"\nbins = 3')
+    bad = CASE.read_text().replace(
+        'benchmark = "hollow_cylinder"', 'benchmark = "hollow_cylinder"\nbins = 3'
+    )
     with pytest.raises(CaseError, match="bins"):
         cylinder.validate(_case(bad))
 

@@ -31,8 +31,11 @@ C_E = 3.0e-12  # elastic bore compliance [m/Pa]
 
 
 def _case(mode="two-way", b=1.0, seed=1) -> Case:
-    text = (CASE.read_text().replace('mode = "two-way"', f'mode = "{mode}"', 1)
-            .replace("seed = 1\n", f"seed = {seed}\n", 1))
+    text = (
+        CASE.read_text()
+        .replace('mode = "two-way"', f'mode = "{mode}"', 1)
+        .replace("seed = 1\n", f"seed = {seed}\n", 1)
+    )
     text = re.sub(r"^b = 1\.0\b", f"b = {b}", text, count=1, flags=re.M)  # [biot] b
     return Case.from_text(text, str(CASE))
 
@@ -102,8 +105,13 @@ def test_run_two_way_files_and_peak(tmp_path):
     case = _case()
     d = write_run(tmp_path / "run", case, p_f=10 * STEP)
     names = {p.name for p in hydrofrac.run(case, d)}
-    assert {"profiles.csv", "bore_curve.csv", "errors.json", "hydrofrac_curve.png",
-            "hydrofrac_maps.png"} <= names
+    assert {
+        "profiles.csv",
+        "bore_curve.csv",
+        "errors.json",
+        "hydrofrac_curve.png",
+        "hydrofrac_maps.png",
+    } <= names
     e = json.loads((d / "errors.json").read_text())
     assert e["peak"]["pressure_Pa"] == pytest.approx(10 * STEP)
     pre, at, post = e["moments"]
@@ -138,13 +146,21 @@ def test_sweep_peak_table_and_figures(tmp_path):
             name = f"b{b}_s{seed}"
             write_run(tmp_path / name, c, p_f=pf + dp, flow=(mode != "mech"))
             # a run that stopped after failure (the paper's end at divergence) still counts
-            results.append({"values": {}, "dir": name, "exit_code": 1 if (b, seed) == (1.0, 2) else 0})
+            results.append(
+                {"values": {}, "dir": name, "exit_code": 1 if (b, seed) == (1.0, 2) else 0}
+            )
     write_run(tmp_path / "flow_b0", _case("flow", 0.0, 1), p_f=13 * STEP, mech=False)
     results.append({"values": {}, "dir": "flow_b0", "exit_code": 0})
     names = {p.name for p in hydrofrac.run_sweep(_case(), tmp_path, results)}
-    assert {"hydrofrac_peaks.json", "hydrofrac_peaks.md", "hydrofrac_pressure_displacement.png",
-            "hydrofrac_cracks_b0.png", "hydrofrac_pressure_b0.png", "hydrofrac_cracks_b1.png",
-            "hydrofrac_pressure_b1.png"} <= names
+    assert {
+        "hydrofrac_peaks.json",
+        "hydrofrac_peaks.md",
+        "hydrofrac_pressure_displacement.png",
+        "hydrofrac_cracks_b0.png",
+        "hydrofrac_pressure_b0.png",
+        "hydrofrac_cracks_b1.png",
+        "hydrofrac_pressure_b1.png",
+    } <= names
     table = json.loads((tmp_path / "hydrofrac_peaks.json").read_text())["table"]
     assert [t["b"] for t in table] == [0.0, 0.5, 1.0]
     assert [len(t["seeds"]) for t in table] == [2, 2, 2]

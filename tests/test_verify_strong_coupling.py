@@ -44,14 +44,15 @@ pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location(
-    "cylinder_strong_coupling", REPO / "benchmarks" / "cylinder_strong_coupling.py")
+    "cylinder_strong_coupling", REPO / "benchmarks" / "cylinder_strong_coupling.py"
+)
 bench = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bench)
 
-P_BAND = (-0.01, 1.01)   # tet pore pressure / p_i, every output
-P_ERR = 0.04             # final max |p - Eq. 37| / p_i (mesh: 2.29 %)
-U_INNER = 0.09           # final inner-half max |u/u_ref - 1| (mesh: 7.64 %)
-U_CHANGE = 1e-3          # change of u over the last output interval, relative
+P_BAND = (-0.01, 1.01)  # tet pore pressure / p_i, every output
+P_ERR = 0.04  # final max |p - Eq. 37| / p_i (mesh: 2.29 %)
+U_INNER = 0.09  # final inner-half max |u/u_ref - 1| (mesh: 7.64 %)
+U_CHANGE = 1e-3  # change of u over the last output interval, relative
 IT_MAX = 10
 
 
@@ -82,9 +83,11 @@ def test_implicit_stays_within_the_bounds_and_ends_steady(row):
     assert cp["windows_not_converged"] == 0 and cp["iterations_max"] <= IT_MAX, cp
     assert row["outputs"] == 9 and row["p_nonfinite"] == 0
     lo, hi = min(row["p_min_over_bore"]), max(row["p_max_over_bore"])
-    print(f"implicit: p/p_i in {lo:+.4f}..{hi:.4f}, it {cp['iterations_mean']:.2f}/"
-          f"{cp['iterations_max']}, p err {row['p_err']:.4f}, u {row['u_inner_half']:.4f}, "
-          f"wall {row['wall']:.1f} s")
+    print(
+        f"implicit: p/p_i in {lo:+.4f}..{hi:.4f}, it {cp['iterations_mean']:.2f}/"
+        f"{cp['iterations_max']}, p err {row['p_err']:.4f}, u {row['u_inner_half']:.4f}, "
+        f"wall {row['wall']:.1f} s"
+    )
     assert P_BAND[0] <= lo and hi <= P_BAND[1], (row["p_min_over_bore"], row["p_max_over_bore"])
     assert row["final_flow_time_over_t_c"] == pytest.approx(10.0, rel=1e-6)
     assert row["u_change_last"] < U_CHANGE

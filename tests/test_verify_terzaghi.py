@@ -71,16 +71,21 @@ def _run(tmp: Path, mode: int) -> Path:
     case.write_text(reduced_case(mode))
     out = tmp / f"out{mode}"
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp / "cache"))
-    proc = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
-                          cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
 
 
 @pytest.fixture(scope="module", params=[1, 2], ids=["mode1", "mode2"])
 def run_dir(request, tmp_path_factory):
-    return request.param, _run(tmp_path_factory.mktemp(f"terzaghi{request.param}"),
-                               request.param)
+    return request.param, _run(tmp_path_factory.mktemp(f"terzaghi{request.param}"), request.param)
 
 
 def test_coupled_run_matches_terzaghi(run_dir):
@@ -126,13 +131,14 @@ def test_sweep_mean(run_dir, tmp_path, monkeypatch):
     def fake(case, d):
         ev = evaluate(case, d)
         calls.append(1)
-        if len(calls) % 2 == 0:      # the second "seed": same geometry, other numbers
+        if len(calls) % 2 == 0:  # the second "seed": same geometry, other numbers
             ev = copy.deepcopy(ev)
             for row in ev["errors"]["times"]:
                 for k in ("pressure_rel_l2", "displacement_rel_l2", "settlement_rel_err"):
                     row[k] *= 3.0
-            ev["profiles"]["p_sim"] = (np.asarray(ev["profiles"]["p_sim"])
-                                       + 0.01 * abs(ev["errors"]["pressure_norm_Pa"]))
+            ev["profiles"]["p_sim"] = np.asarray(ev["profiles"]["p_sim"]) + 0.01 * abs(
+                ev["errors"]["pressure_norm_Pa"]
+            )
         return ev
 
     monkeypatch.setattr(T, "evaluate", fake)
@@ -167,23 +173,36 @@ def test_setup_read_from_the_case():
     s1, s2 = T.read_setup(_case(1)), T.read_setup(_case(2))
     assert (s1.mode, s1.load, s2.mode, s2.load) == (1, 1e6, 2, 1e6)
     assert s1.rise_time == pytest.approx(1e-3 * 17.28e6) and s2.rise_time == pytest.approx(17280.0)
-    assert s1.norm == pytest.approx(0.99845e6, rel=1e-4)   # p0 = gamma t*, docs/analytical.md
+    assert s1.norm == pytest.approx(0.99845e6, rel=1e-4)  # p0 = gamma t*, docs/analytical.md
     assert s2.norm == 1e6
 
 
-@pytest.mark.parametrize("mode,edit,key", [
-    (1, lambda s: s.replace("mode = 1\n", "mode = 3\n"), "[post] mode"),
-    (1, lambda s: s.replace("n_bins = 10", "n_bins = 10\nbins = 3"), "bins"),
-    (1, lambda s: s.replace("0.003125, ", ""), "output_times"),
-    (1, lambda s: s.replace('kind = "pressure"\nvalue = 0.0', 'kind = "pressure"\nvalue = 5.0'),
-     "[[flow.bc]] value"),
-    (1, lambda s: s.replace('history = "ramp"                # fast',
-                            'times = [0.0, 1.0e-3]\nvalues = [0.0, 1.0]\nhistory = "table"  # x'
-                            ).replace("rise_time = 1.0e-3              # [s, mech time]; the "
-                                      "reference is the response to this ramp", ""),
-     "[mech.load[0]] history"),
-    (2, lambda s: s.replace('top = "top"', 'top = "bottom"'), "[[flow.bc]]"),
-])
+@pytest.mark.parametrize(
+    "mode,edit,key",
+    [
+        (1, lambda s: s.replace("mode = 1\n", "mode = 3\n"), "[post] mode"),
+        (1, lambda s: s.replace("n_bins = 10", "n_bins = 10\nbins = 3"), "bins"),
+        (1, lambda s: s.replace("0.003125, ", ""), "output_times"),
+        (
+            1,
+            lambda s: s.replace('kind = "pressure"\nvalue = 0.0', 'kind = "pressure"\nvalue = 5.0'),
+            "[[flow.bc]] value",
+        ),
+        (
+            1,
+            lambda s: s.replace(
+                'history = "ramp"                # fast',
+                'times = [0.0, 1.0e-3]\nvalues = [0.0, 1.0]\nhistory = "table"  # x',
+            ).replace(
+                "rise_time = 1.0e-3              # [s, mech time]; the "
+                "reference is the response to this ramp",
+                "",
+            ),
+            "[mech.load[0]] history",
+        ),
+        (2, lambda s: s.replace('top = "top"', 'top = "bottom"'), "[[flow.bc]]"),
+    ],
+)
 def test_bad_post_setup_is_refused(mode, edit, key):
     """A [post] that does not fit the case stops before any work, naming the key."""
     with pytest.raises(CaseError, match=key.replace("[", r"\[").replace("]", r"\]")):

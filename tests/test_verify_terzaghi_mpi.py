@@ -49,11 +49,20 @@ def _run(tmp: Path, case: Path, label: str, ranks: int | None) -> Path:
     out = tmp / label
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", MLDPM_CACHE=str(tmp / "cache"))
     extra = ["--mech-ranks", str(ranks)] if ranks else []
-    proc = subprocess.run([sys.executable, "-m", "coupler_cli", str(case), "--out", str(out),
-                           *extra], cwd=REPO, env=env, capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "coupler_cli", str(case), "--out", str(out), *extra],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     return out
+
+
+# two coupled runs (serial and 2 ranks): ~40 s, out of the fast tier
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
@@ -74,18 +83,22 @@ def test_two_ranks_meet_the_serial_targets(runs):
     err = json.loads((out / "errors.json").read_text())
     for j, t in enumerate(err["times"]):
         tol = P_TOL_FIRST if j == 0 else P_TOL
-        print(f"2 ranks, t/t_sim = {t['fraction']}: pressure {t['pressure_rel_l2']:.4f}, "
-              f"settlement {t['settlement_rel_err']:.4f}")
+        print(
+            f"2 ranks, t/t_sim = {t['fraction']}: pressure {t['pressure_rel_l2']:.4f}, "
+            f"settlement {t['settlement_rel_err']:.4f}"
+        )
         assert t["pressure_rel_l2"] < tol, (t["fraction"], t["pressure_rel_l2"])
         assert t["settlement_rel_err"] < U_TOL[MODE], (t["fraction"], t["settlement_rel_err"])
 
 
 def _fields(out: Path) -> dict:
     with h5py.File(out / "flow.h5") as f, h5py.File(out / "mech.h5") as m:
-        return {"flow pressure": f["frames/pressure"][()],
-                "mech held pressure": m["tets/pressure"][()],
-                "displacement": m["particles/displacement"][()],
-                "volumetric strain": m["tets/volumetric_strain"][()]}
+        return {
+            "flow pressure": f["frames/pressure"][()],
+            "mech held pressure": m["tets/pressure"][()],
+            "displacement": m["particles/displacement"][()],
+            "volumetric strain": m["tets/volumetric_strain"][()],
+        }
 
 
 def test_two_ranks_equal_the_serial_run(runs):

@@ -54,38 +54,73 @@ def expected(name: str, path: Path) -> tuple[list[float], dict]:
         for i, k in enumerate(sorted(m.face_sets)):  # the export numbers sets by name
             set_id[np.asarray(m.face_sets[k], dtype=np.int64)] = i
         grids = {
-            "particles": (p.n, p.n, {"diameter": ("point", p.diameter),
-                                     "cell_volume": ("point", p.cell_volume),
-                                     "boundary_node": ("point", p.diameter == 0.0)}),
+            "particles": (
+                p.n,
+                p.n,
+                {
+                    "diameter": ("point", p.diameter),
+                    "cell_volume": ("point", p.cell_volume),
+                    "boundary_node": ("point", p.diameter == 0.0),
+                },
+            ),
             "tets": (p.n, t.n, {"volume": ("cell", t.volume)}),
-            "facets": (3 * f.n, f.n, {"area": ("cell", f.area),
-                                      "projected_area": ("cell", f.projected_area),
-                                      "tet": ("cell", f.tet), "n": ("cell", f.normal)}),
-            "boundary_faces": (p.n, b.n, {"set_id": ("cell", set_id),
-                                          "normal": ("cell", b.normal)}),
-            "flow": (fl.node_coords.shape[0], fl.n_elements,
-                     {"area": ("cell", fl.area), "length": ("cell", fl.length),
-                      "boundary_face": ("cell", fl.boundary_face)}),
+            "facets": (
+                3 * f.n,
+                f.n,
+                {
+                    "area": ("cell", f.area),
+                    "projected_area": ("cell", f.projected_area),
+                    "tet": ("cell", f.tet),
+                    "n": ("cell", f.normal),
+                },
+            ),
+            "boundary_faces": (
+                p.n,
+                b.n,
+                {"set_id": ("cell", set_id), "normal": ("cell", b.normal)},
+            ),
+            "flow": (
+                fl.node_coords.shape[0],
+                fl.n_elements,
+                {
+                    "area": ("cell", fl.area),
+                    "length": ("cell", fl.length),
+                    "boundary_face": ("cell", fl.boundary_face),
+                },
+            ),
         }
-        return [], {g: (n, c, {k: (cen, [np.asarray(v, dtype=float)])
-                               for k, (cen, v) in fs.items()})
-                    for g, (n, c, fs) in grids.items()}
+        return [], {
+            g: (n, c, {k: (cen, [np.asarray(v, dtype=float)]) for k, (cen, v) in fs.items()})
+            for g, (n, c, fs) in grids.items()
+        }
     if name == "mech":
         with h5py.File(d / "mech.h5") as h5:
             n, nf = h5["mesh/coords"].shape[0], h5["mesh/facet_triangles"].shape[0]
             times = list(h5["time"][:])
             grids = {
-                "mech": (n, n, {k: ("point", list(h5[f"particles/{k}"][:]))
-                                for k in ("displacement", "rotation")}),
-                "facets": (3 * nf, nf, {k: ("cell", list(h5[f"facets/{k}"][:]))
-                                        for k in ("strain", "traction", "crack_opening",
-                                                  "damage")}),
+                "mech": (
+                    n,
+                    n,
+                    {
+                        k: ("point", list(h5[f"particles/{k}"][:]))
+                        for k in ("displacement", "rotation")
+                    },
+                ),
+                "facets": (
+                    3 * nf,
+                    nf,
+                    {
+                        k: ("cell", list(h5[f"facets/{k}"][:]))
+                        for k in ("strain", "traction", "crack_opening", "damage")
+                    },
+                ),
             }
         return times, grids
     with h5py.File(d / "flow.h5") as h5:
         n = h5["lattice/node_coords"].shape[0]
         return list(h5["frames/time"][:]), {
-            "flow": (n, n, {"p": ("point", list(h5["frames/pressure"][:]))})}
+            "flow": (n, n, {"p": ("point", list(h5["frames/pressure"][:]))})
+        }
 
 
 def components(a: np.ndarray) -> int:
@@ -157,23 +192,33 @@ def test_vtk_xdmf_reader_every_field_and_time(samples, name):
 def _pvbatch():
     missing = [p for p in ("pvbatch", "xvfb-run") if shutil.which(p) is None]
     if missing:
-        pytest.skip(f"{' and '.join(missing)} not on PATH: ParaView's readers are checked "
-                    "where `apt-get install paraview xvfb` was run")
+        pytest.skip(
+            f"{' and '.join(missing)} not on PATH: ParaView's readers are checked "
+            "where `apt-get install paraview xvfb` was run"
+        )
 
 
 @pytest.mark.slow
 def test_paraview_three_readers_every_field_and_time(samples):
     _pvbatch()
     files = [str(samples[k]) for k in ("mesh", "mech", "flow")]
-    res = subprocess.run(["xvfb-run", "-a", "pvbatch", str(CHECK), *files],
-                         capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        ["xvfb-run", "-a", "pvbatch", str(CHECK), *files],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode == 0, res.stderr[-3000:]
     assert "Skipping unrecognized array type" not in res.stderr + res.stdout
-    got = [json.loads(line.split(" ", 1)[1]) for line in res.stdout.splitlines()
-           if line.startswith("XDMFCHECK ")]
+    got = [
+        json.loads(line.split(" ", 1)[1])
+        for line in res.stdout.splitlines()
+        if line.startswith("XDMFCHECK ")
+    ]
     readers = ("XDMFReader", "Xdmf3ReaderS", "Xdmf3ReaderT")
     assert sorted((g["file"], g["reader"]) for g in got) == sorted(
-        (f, r) for f in files for r in readers)
+        (f, r) for f in files for r in readers
+    )
     for g in got:
         name = next(k for k in samples if str(samples[k]) == g["file"])
         times, grids = expected(name, samples[name])
@@ -192,7 +237,12 @@ def test_paraview_three_readers_every_field_and_time(samples):
                 for s, v in zip(sums, values, strict=True):
                     v = np.asarray(v, dtype=float)
                     assert abs(s - v.sum()) <= 1e-12 * np.abs(v).sum() + 1e-300, (
-                        where, gname, f, s, v.sum())
+                        where,
+                        gname,
+                        f,
+                        s,
+                        v.sum(),
+                    )
 
 
 def test_rebuild_writes_what_frame_by_frame_wrote(samples, tmp_path):
@@ -203,9 +253,22 @@ def test_rebuild_writes_what_frame_by_frame_wrote(samples, tmp_path):
     with h5py.File(src / "flow.h5") as h5:
         n = h5["lattice/node_coords"].shape[0]
         times = list(h5["frames/time"][:])
-    ts = TimeSeries(tmp_path / "flow.xdmf", tmp_path / "flow.h5", [Series(
-        "flow", "flow_", "Polyvertex", n, "/lattice/node_coords", n, nodes_per_element=1,
-        fields=(("p", "/frames/pressure", (n,), "Node"),))])
+    ts = TimeSeries(
+        tmp_path / "flow.xdmf",
+        tmp_path / "flow.h5",
+        [
+            Series(
+                "flow",
+                "flow_",
+                "Polyvertex",
+                n,
+                "/lattice/node_coords",
+                n,
+                nodes_per_element=1,
+                fields=(("p", "/frames/pressure", (n,), "Node"),),
+            )
+        ],
+    )
     ts.rebuild(times)
     assert (tmp_path / "flow.xdmf").read_text() == samples["flow"].read_text()
     with h5py.File(src / "flow.vis.h5") as a, h5py.File(tmp_path / "flow.vis.h5") as b:

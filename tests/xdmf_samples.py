@@ -31,7 +31,8 @@ from mesh_gen.xdmf import write_xdmf  # noqa: E402
 from mldpm_case import Case  # noqa: E402
 
 MECH_CASE = MESH + GOOD.replace("t_sim = 2.0e-5", "t_sim = 1.5e-5").replace(
-    "n_sync = 2\nn_output = 2", "n_sync = 3\nn_output = 3")
+    "n_sync = 2\nn_output = 2", "n_sync = 3\nn_output = 3"
+)
 
 
 def write_samples(root: str | Path) -> dict[str, Path]:
@@ -46,8 +47,7 @@ def write_samples(root: str | Path) -> dict[str, Path]:
     run_mech(str(case), str(mesh_h5), str(root / "mech"), None)
     out["mech"] = root / "mech" / "mech.xdmf"
     lat = structured_lattice(4, 2, 2, 0.02)
-    fcase = Case.from_text(FLOW_CASE.format(material=material_toml(b=0.5, kappa_0=1e-17),
-                                            extra=""))
+    fcase = Case.from_text(FLOW_CASE.format(material=material_toml(b=0.5, kappa_0=1e-17), extra=""))
     solver = FlowSolver(fcase, lat.geometry, root / "flow")
     run_standalone(solver, solver.schedule)
     out["flow"] = root / "flow" / "flow.xdmf"

@@ -11,5 +11,13 @@ from .fit import FitResult, fit_elastic
 from .stiffness import Lattice, lattice
 from .virtual import Constants, Measurement, affine_constants, measure
 
-__all__ = ["Constants", "FitResult", "Lattice", "Measurement", "affine_constants",
-           "fit_elastic", "lattice", "measure"]
+__all__ = [
+    "Constants",
+    "FitResult",
+    "Lattice",
+    "Measurement",
+    "affine_constants",
+    "fit_elastic",
+    "lattice",
+    "measure",
+]

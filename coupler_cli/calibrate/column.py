@@ -50,9 +50,19 @@ class ColumnConstants:
         return asdict(self)
 
 
-def column_constants(mesh, bcs, top: str, normal: np.ndarray, L: float, top_nodes: np.ndarray,
-                     E0: float, alpha: float, b: float, lat: Lattice | None = None,
-                     p: float = 1.0e6) -> ColumnConstants:
+def column_constants(
+    mesh,
+    bcs,
+    top: str,
+    normal: np.ndarray,
+    L: float,
+    top_nodes: np.ndarray,
+    E0: float,
+    alpha: float,
+    b: float,
+    lat: Lattice | None = None,
+    p: float = 1.0e6,
+) -> ColumnConstants:
     """H and b_m of the column of the module docstring.
 
     bcs : the case's ``[[mech.bc]]`` (:class:`mech_solver.settings.BCSpec`), held at zero
@@ -68,13 +78,18 @@ def column_constants(mesh, bcs, top: str, normal: np.ndarray, L: float, top_node
         raise ValueError(f"no face set {top!r} in the mesh; it has {sorted(mesh.face_sets)}")
     dof, _ = bc_dofs(mesh, tuple(bcs))
     if dof.size == 0:
-        raise ValueError("the column has no supports ([[mech.bc]]): its drained response is "
-                         "a rigid motion")
+        raise ValueError(
+            "the column has no supports ([[mech.bc]]): its drained response is a rigid motion"
+        )
     n_p = lat.coords.shape[0]
-    f_top = load_basis(mesh, LoadSpec(name="column test", kind="pressure", set=top, value=p,
-                                      vector=np.zeros(3), history=None)).ravel()
+    f_top = load_basis(
+        mesh,
+        LoadSpec(
+            name="column test", kind="pressure", set=top, value=p, vector=np.zeros(3), history=None
+        ),
+    ).ravel()
     t = np.zeros((lat.weight.shape[0], 3))
-    t[:, 0] = lat.weight * p                       # b = 1 here; scaled by b below
+    t[:, 0] = lat.weight * p  # b = 1 here; scaled by b below
     f_pore = lat.B.T @ t.ravel()
     test = LinearTest(lat.stiffness(E0, alpha), dof)
     d = test.solve(np.zeros((dof.size, 2)), np.stack([f_top, f_pore], axis=1))
@@ -82,8 +97,18 @@ def column_constants(mesh, bcs, top: str, normal: np.ndarray, L: float, top_node
     s = float(np.mean(-(u[:, :, 0] @ normal)))
     r = float(np.mean(u[:, :, 1] @ normal)) * b
     if not s > 0.0:
-        raise ValueError(f"the column does not settle under a pressure on {top!r} "
-                         f"(mean top displacement {s:g} m): the supports do not hold it")
+        raise ValueError(
+            f"the column does not settle under a pressure on {top!r} "
+            f"(mean top displacement {s:g} m): the supports do not hold it"
+        )
     H = p * L / s
-    return ColumnConstants(H=H, b_m=H * r / (p * L), b=b, L=L, settlement=s, rise=r, pressure=p,
-                           seconds=time.perf_counter() - t0)
+    return ColumnConstants(
+        H=H,
+        b_m=H * r / (p * L),
+        b=b,
+        L=L,
+        settlement=s,
+        rise=r,
+        pressure=p,
+        seconds=time.perf_counter() - t0,
+    )

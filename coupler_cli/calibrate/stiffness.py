@@ -84,19 +84,29 @@ def lattice(mesh) -> Lattice:
     f = mesh.facets
     x = mesh.particles.coords
     nf = f.n
-    frame = np.stack([f.normal, f.m, np.cross(f.normal, f.m)], axis=1)    # (nf, 3, 3)
+    frame = np.stack([f.normal, f.m, np.cross(f.normal, f.m)], axis=1)  # (nf, 3, 3)
     I, J = f.particles[:, 0], f.particles[:, 1]
     rI = f.centroid - x[I]
     rJ = f.centroid - x[J]
     inv = (1.0 / f.edge_length)[:, None, None]
     # (nf, 3 rows a, 12 entries): u_I, theta_I, u_J, theta_J
-    vals = np.concatenate([-frame, -np.cross(rI[:, None, :], frame), frame,
-                           np.cross(rJ[:, None, :], frame)], axis=2) * inv
-    cols = np.concatenate([6 * I[:, None] + np.arange(6), 6 * J[:, None] + np.arange(6)],
-                          axis=1)                                          # (nf, 12)
+    vals = (
+        np.concatenate(
+            [-frame, -np.cross(rI[:, None, :], frame), frame, np.cross(rJ[:, None, :], frame)],
+            axis=2,
+        )
+        * inv
+    )
+    cols = np.concatenate(
+        [6 * I[:, None] + np.arange(6), 6 * J[:, None] + np.arange(6)], axis=1
+    )  # (nf, 12)
     cols = np.broadcast_to(cols[:, None, :], (nf, 3, 12))
     rows = np.broadcast_to(np.arange(3 * nf).reshape(nf, 3, 1), (nf, 3, 12))
     B = sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * nf, 6 * x.shape[0]))
-    return Lattice(B=B, frame=np.ascontiguousarray(frame),
-                   weight=f.projected_area * f.edge_length, edge_length=f.edge_length,
-                   coords=x)
+    return Lattice(
+        B=B,
+        frame=np.ascontiguousarray(frame),
+        weight=f.projected_area * f.edge_length,
+        edge_length=f.edge_length,
+        coords=x,
+    )

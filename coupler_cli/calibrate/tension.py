@@ -81,18 +81,24 @@ class Specimen:
         return self.size[0] * self.size[1]
 
 
-def specimen_of(mesh_params, seed: int, across: float = ACROSS,
-                height: float = HEIGHT) -> Specimen:
+def specimen_of(mesh_params, seed: int, across: float = ACROSS, height: float = HEIGHT) -> Specimen:
     """The specimen with a case's ``[mesh]`` grading (a generated mesh's MeshParams)."""
     if not hasattr(mesh_params, "d_max"):
-        raise ValueError("the tension test cuts its specimen from the case's [mesh.aggregates] "
-                         "(d_min, d_max, grading); a deck mesh has none: give a case with a "
-                         "generated [mesh]")
-    return Specimen(d_min=float(mesh_params.d_min), d_max=float(mesh_params.d_max),
-                    n_F=float(mesh_params.n_F),
-                    volume_fraction=float(mesh_params.volume_fraction),
-                    min_distance_factor=float(mesh_params.min_distance_factor), seed=int(seed),
-                    across=across, height=height)
+        raise ValueError(
+            "the tension test cuts its specimen from the case's [mesh.aggregates] "
+            "(d_min, d_max, grading); a deck mesh has none: give a case with a "
+            "generated [mesh]"
+        )
+    return Specimen(
+        d_min=float(mesh_params.d_min),
+        d_max=float(mesh_params.d_max),
+        n_F=float(mesh_params.n_F),
+        volume_fraction=float(mesh_params.volume_fraction),
+        min_distance_factor=float(mesh_params.min_distance_factor),
+        seed=int(seed),
+        across=across,
+        height=height,
+    )
 
 
 def _toml_value(v) -> str:
@@ -101,8 +107,9 @@ def _toml_value(v) -> str:
     return repr(float(v))
 
 
-def specimen_case_text(spec: Specimen, material, transits: float = TRANSITS,
-                       damping_ratio: float = DAMPING_RATIO) -> str:
+def specimen_case_text(
+    spec: Specimen, material, transits: float = TRANSITS, damping_ratio: float = DAMPING_RATIO
+) -> str:
     """The case text of the test (``material`` a MaterialParams; its ``b`` is not used)."""
     mat = replace(material, elastic_only=False)
     a, _, h = (float(x) for x in spec.size)
@@ -112,8 +119,10 @@ def specimen_case_text(spec: Specimen, material, transits: float = TRANSITS,
     keys = {k: v for k, v in mat.as_dict().items() if k != "b"}
     material_lines = "\n".join(f"{k} = {_toml_value(v)}" for k, v in keys.items())
     damping = float(damping_ratio * math.pi * c / h)
-    pull = (f'name = "top", set = "top", components = ["uz"], kind = "displacement", '
-            f'value = {u_max!r}, history = "ramp", rise_time = {u_max / rate!r}')
+    pull = (
+        f'name = "top", set = "top", components = ["uz"], kind = "displacement", '
+        f'value = {u_max!r}, history = "ramp", rise_time = {u_max / rate!r}'
+    )
     return f"""[case]
 name = "tension_seed{spec.seed}"
 description = "virtual direct tension test (mldpm-calibrate)"
@@ -175,8 +184,13 @@ def build_specimen_mesh(spec: Specimen, material):
     return build_mesh(Case.from_text(specimen_case_text(spec, material), "tension.toml"))
 
 
-def tension_test(spec: Specimen, material, mesh=None, transits: float = TRANSITS,
-                 damping_ratio: float = DAMPING_RATIO) -> TensionResult:
+def tension_test(
+    spec: Specimen,
+    material,
+    mesh=None,
+    transits: float = TRANSITS,
+    damping_ratio: float = DAMPING_RATIO,
+) -> TensionResult:
     """Pull the specimen to separation; ft [Pa], GF [J/m^2] and the quasi-static checks."""
     import numba
 
@@ -230,12 +244,20 @@ def _pull(spec, material, mesh, transits, damping_ratio) -> TensionResult:
     D_f = dissipated_density(s.history, s.params) * f.projected_area * f.edge_length
     D = float(D_f.sum())
     area = spec.area
-    return TensionResult(ft=peak / area, GF=D / area, u=np.asarray(u), force=np.asarray(f_bot),
-                         kinetic_ratio=float(ke[k_peak]) if peak > 0 else 0.0,
-                         dynamic_ratio=float(f_top[k_peak] / peak - 1.0) if peak > 0 else 0.0,
-                         residual_force=float(f_bot[-1] / peak) if peak > 0 else 1.0,
-                         seconds=seconds, steps=s.state.step, particles=mesh.particles.n,
-                         facets=f.n, facet_dissipation=D_f)
+    return TensionResult(
+        ft=peak / area,
+        GF=D / area,
+        u=np.asarray(u),
+        force=np.asarray(f_bot),
+        kinetic_ratio=float(ke[k_peak]) if peak > 0 else 0.0,
+        dynamic_ratio=float(f_top[k_peak] / peak - 1.0) if peak > 0 else 0.0,
+        residual_force=float(f_bot[-1] / peak) if peak > 0 else 1.0,
+        seconds=seconds,
+        steps=s.state.step,
+        particles=mesh.particles.n,
+        facets=f.n,
+        facet_dissipation=D_f,
+    )
 
 
 def u_max_rise(solver) -> float:

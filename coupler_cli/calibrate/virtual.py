@@ -116,8 +116,9 @@ def surface_nodes(mesh) -> np.ndarray:
     return np.unique(mesh.boundary_faces.nodes)
 
 
-def kinematic_stiffness(mesh, lat: Lattice, E0: float, alpha: float,
-                        K=None) -> tuple[np.ndarray, np.ndarray]:
+def kinematic_stiffness(
+    mesh, lat: Lattice, E0: float, alpha: float, K=None
+) -> tuple[np.ndarray, np.ndarray]:
     """(C relaxed, C affine), (6, 6) [Pa], from uniform boundary motion (module docstring)."""
     if K is None:
         K = lat.stiffness(E0, alpha)
@@ -171,12 +172,14 @@ def oedometer_moduli(mesh, lat: Lattice, E0: float, alpha: float, K=None) -> np.
             nodes = mesh.node_sets[name]
             values[6 * nodes + axis, axis] = EPS * (x[nodes, axis] - xc[axis])
     d = test.solve(values[test.p])
-    return np.array([lat.mean_stress(d[:, a].reshape(n_p, 6), E0, alpha)[a, a] / EPS
-                     for a in range(3)])
+    return np.array(
+        [lat.mean_stress(d[:, a].reshape(n_p, 6), E0, alpha)[a, a] / EPS for a in range(3)]
+    )
 
 
-def biot_free_expansion(mesh, lat: Lattice, E0: float, alpha: float, b: float,
-                        p: float = 1.0e6, K=None) -> dict:
+def biot_free_expansion(
+    mesh, lat: Lattice, E0: float, alpha: float, b: float, p: float = 1.0e6, K=None
+) -> dict:
     """Free drained specimen under a uniform pore pressure ``p`` [Pa] (module docstring).
 
     Returns the volume-average tet volumetric strain ``e_V`` [-] and the axial
@@ -196,8 +199,11 @@ def biot_free_expansion(mesh, lat: Lattice, E0: float, alpha: float, b: float,
     vol = mesh.tets.volume
     A = np.c_[lat.coords, np.ones(n_p)]
     grad = np.linalg.lstsq(A, d[:, :3], rcond=None)[0][:3]
-    return {"volumetric_strain": float(vol @ ev / vol.sum()),
-            "axial_strain": np.diag(grad).tolist(), "dofs": d}
+    return {
+        "volumetric_strain": float(vol @ ev / vol.sum()),
+        "axial_strain": np.diag(grad).tolist(),
+        "dofs": d,
+    }
 
 
 @dataclass(frozen=True)
@@ -235,11 +241,17 @@ def constants_from_stiffness(C: np.ndarray) -> Constants:
     S = np.linalg.inv(C)
     E_axis = 1.0 / np.diag(S)[:3]
     nu_axis = [-(S[i, (i + 1) % 3] + S[i, (i + 2) % 3]) / (2.0 * S[i, i]) for i in range(3)]
-    return Constants(E=9 * K * G / (3 * K + G), nu=(3 * K - 2 * G) / (2 * (3 * K + G)),
-                     K=K, G=G, H=K + 4.0 * G / 3.0, E_axis=tuple(E_axis.tolist()),
-                     nu_axis=tuple(float(v) for v in nu_axis),
-                     H_axis=tuple(np.diag(C)[:3].tolist()),
-                     G_axis=tuple(np.diag(C)[3:].tolist()))
+    return Constants(
+        E=9 * K * G / (3 * K + G),
+        nu=(3 * K - 2 * G) / (2 * (3 * K + G)),
+        K=K,
+        G=G,
+        H=K + 4.0 * G / 3.0,
+        E_axis=tuple(E_axis.tolist()),
+        nu_axis=tuple(float(v) for v in nu_axis),
+        H_axis=tuple(np.diag(C)[:3].tolist()),
+        G_axis=tuple(np.diag(C)[3:].tolist()),
+    )
 
 
 def affine_constants(E0: float, alpha: float) -> Constants:
@@ -249,8 +261,17 @@ def affine_constants(E0: float, alpha: float) -> Constants:
     K = E / (3.0 * (1.0 - 2.0 * nu))
     G = E / (2.0 * (1.0 + nu))
     H = K + 4.0 * G / 3.0
-    return Constants(E=E, nu=nu, K=K, G=G, H=H, E_axis=(E,) * 3, nu_axis=(nu,) * 3,
-                     H_axis=(H,) * 3, G_axis=(G,) * 3)
+    return Constants(
+        E=E,
+        nu=nu,
+        K=K,
+        G=G,
+        H=H,
+        E_axis=(E,) * 3,
+        nu_axis=(nu,) * 3,
+        H_axis=(H,) * 3,
+        G_axis=(G,) * 3,
+    )
 
 
 @dataclass(frozen=True)
@@ -286,20 +307,34 @@ class Measurement:
             "material": {"E0": self.E0, "alpha": self.alpha, "b": self.b},
             "affine": self.affine.as_dict(),
             "measured": self.measured.as_dict(),
-            "stiffness_voigt": {"order": list(VOIGT_NAMES), "relaxed": self.stiffness.tolist(),
-                                "affine": self.stiffness_affine.tolist()},
+            "stiffness_voigt": {
+                "order": list(VOIGT_NAMES),
+                "relaxed": self.stiffness.tolist(),
+                "affine": self.stiffness_affine.tolist(),
+            },
             "oedometer": None if self.oedometer is None else {"H_axis": list(self.oedometer)},
-            "biot": {"b": self.b, "b_eff": self.biot_effective, "pressure": self.biot_pressure,
-                     "volumetric_strain": self.biot_volumetric_strain,
-                     "volumetric_strain_at_E0_over_3": self.b * self.biot_pressure
-                     / (self.E0 / 3.0),
-                     "axial_strain": list(self.biot_axial_strain)},
+            "biot": {
+                "b": self.b,
+                "b_eff": self.biot_effective,
+                "pressure": self.biot_pressure,
+                "volumetric_strain": self.biot_volumetric_strain,
+                "volumetric_strain_at_E0_over_3": self.b * self.biot_pressure / (self.E0 / 3.0),
+                "axial_strain": list(self.biot_axial_strain),
+            },
             "seconds": self.seconds,
         }
 
 
-def measure(mesh, E0: float, alpha: float, b: float, lat: Lattice | None = None,
-            p: float = 1.0e6, biot: bool = True, oedometer: bool = True) -> Measurement:
+def measure(
+    mesh,
+    E0: float,
+    alpha: float,
+    b: float,
+    lat: Lattice | None = None,
+    p: float = 1.0e6,
+    biot: bool = True,
+    oedometer: bool = True,
+) -> Measurement:
     """Run the virtual tests of the module docstring on ``mesh`` for E0 [Pa], alpha, b."""
     import time
 
@@ -313,12 +348,21 @@ def measure(mesh, E0: float, alpha: float, b: float, lat: Lattice | None = None,
     H = oedometer_moduli(mesh, lat, E0, alpha, K) if oedometer else None
     if biot:
         bi = biot_free_expansion(mesh, lat, E0, alpha, b if b > 0.0 else 1.0, p, K)
-        scale = 1.0 if b > 0.0 else 0.0          # b = 0: no expansion, b_eff = 0
+        scale = 1.0 if b > 0.0 else 0.0  # b = 0: no expansion, b_eff = 0
         ev, ax = scale * bi["volumetric_strain"], [scale * a for a in bi["axial_strain"]]
     else:
         ev, ax = float("nan"), [float("nan")] * 3
-    return Measurement(E0=E0, alpha=alpha, b=b, affine=affine_constants(E0, alpha),
-                       measured=constants_from_stiffness(C), stiffness=C, stiffness_affine=C_aff,
-                       oedometer=None if H is None else tuple(H.tolist()),
-                       biot_volumetric_strain=ev, biot_axial_strain=tuple(ax), biot_pressure=p,
-                       seconds=time.perf_counter() - t0)
+    return Measurement(
+        E0=E0,
+        alpha=alpha,
+        b=b,
+        affine=affine_constants(E0, alpha),
+        measured=constants_from_stiffness(C),
+        stiffness=C,
+        stiffness_affine=C_aff,
+        oedometer=None if H is None else tuple(H.tolist()),
+        biot_volumetric_strain=ev,
+        biot_axial_strain=tuple(ax),
+        biot_pressure=p,
+        seconds=time.perf_counter() - t0,
+    )

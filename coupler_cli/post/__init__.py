@@ -96,8 +96,9 @@ def main(run_dir):
     try:
         if (d / "sweep.json").is_file():
             # the variants that finished (a partial sweep is post-processed as far as it got)
-            results = [r for r in json.loads((d / "sweep.json").read_text())
-                       if r.get("exit_code") == 0]
+            results = [
+                r for r in json.loads((d / "sweep.json").read_text()) if r.get("exit_code") == 0
+            ]
             case = load(d / "sweep_case.toml")
             made = run_sweep(case, d, results)
         else:

@@ -47,7 +47,7 @@ BORE_TOL = 1.0e-3
 # ------------------------------------------------------------------ case reading
 def _load_on(mech, kind: str, set_name: str):
     """The ``[[mech.load]]`` of ``kind`` on ``set_name`` (a typed LoadSpec) or None."""
-    for ld in (mech.loads if mech is not None else ()):
+    for ld in mech.loads if mech is not None else ():
         if ld.kind == kind and ld.set == set_name:
             return ld
     return None
@@ -55,14 +55,15 @@ def _load_on(mech, kind: str, set_name: str):
 
 def _flow_bc(flow, set_name: str):
     """The pressure ``[[flow.bc]]`` on ``set_name`` (typed) or None."""
-    for bc in (flow.bcs if flow is not None else ()):
+    for bc in flow.bcs if flow is not None else ():
         if bc.set == set_name and bc.kind == "pressure":
             return bc
     return None
 
 
-def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
-               reject_unknown: bool = True) -> dict:
+def setup_from(
+    case: Case, sections, benchmark: str = "hollow_cylinder", reject_unknown: bool = True
+) -> dict:
     """What the comparison needs, from the typed sections: radii, bore loads, material,
     k_time, and ``[post] n_bins``.
 
@@ -78,23 +79,34 @@ def setup_from(case: Case, sections, benchmark: str = "hollow_cylinder",
     mesh, mech, flow = sections.get("mesh"), sections.get("mech"), sections.get("flow")
     load = _load_on(mech, "pressure", "inner")
     if load is None:
-        raise CaseError(f"{case.path}: [post] benchmark {benchmark!r} needs a "
-                        "[[mech.load]] with kind = \"pressure\" on set \"inner\" (the bore load)")
+        raise CaseError(
+            f"{case.path}: [post] benchmark {benchmark!r} needs a "
+            '[[mech.load]] with kind = "pressure" on set "inner" (the bore load)'
+        )
     mode = sections["mode"]
     bc = _flow_bc(flow, "inner")
     if mode != "mech" and bc is None:
-        raise CaseError(f"{case.path}: [post]: needs a [[flow.bc]] of kind \"pressure\" on set "
-                        "\"inner\" (the bore pore pressure)")
+        raise CaseError(
+            f'{case.path}: [post]: needs a [[flow.bc]] of kind "pressure" on set '
+            '"inner" (the bore pore pressure)'
+        )
     generated = getattr(mesh, "geometry", "deck") in ("hollow_cylinder", "cylinder")
     p_m = float(load.value)
     p_i = float(bc.history.end) if bc is not None else p_m
     return {
-        "r_i": mesh.dims[0] if generated else None, "r_o": mesh.dims[1] if generated else None,
+        "r_i": mesh.dims[0] if generated else None,
+        "r_o": mesh.dims[1] if generated else None,
         "thickness": mesh.dims[2] if generated else None,
-        "p_m": p_m, "p_i": p_i, "E0": mech.material.E0, "alpha": mech.material.alpha,
-        "b": sections["biot"] or 0.0, "mode": mode,
+        "p_m": p_m,
+        "p_i": p_i,
+        "E0": mech.material.E0,
+        "alpha": mech.material.alpha,
+        "b": sections["biot"] or 0.0,
+        "mode": mode,
         "k_time": getattr(sections.get("coupling"), "k_time", 1.0),
-        "d_min": mesh.d_min if generated else None, "n_bins": n_bins, "constants": source,
+        "d_min": mesh.d_min if generated else None,
+        "n_bins": n_bins,
+        "constants": source,
     }
 
 
@@ -128,8 +140,9 @@ def measured_constants(case: CaseConfig, out_dir: Path, cfg: dict) -> an.Poroela
     """The lattice's own isotropic E, nu (kinematic test) and its effective Biot
     coefficient b_eff (free specimen) on the run's mesh, cached in ``out_dir``
     (:func:`coupler_cli.post.measured.isotropic`; docs/calibration.md)."""
-    m = measured.isotropic(out_dir, measured.run_mesh(case, out_dir), cfg["E0"], cfg["alpha"],
-                           cfg["b"])
+    m = measured.isotropic(
+        out_dir, measured.run_mesh(case, out_dir), cfg["E0"], cfg["alpha"], cfg["b"]
+    )
     return an.PoroelasticConstants(E=m["E"], nu=m["nu"], b=m["b_eff"], M_b=1.0e10)
 
 
@@ -224,25 +237,45 @@ def cylinder_errors(run: CylinderRun, refs: dict | None = None) -> dict:
     cons = refs[primary]
     c, p_sim, u_sim = run.profile(k)
     out = {
-        "benchmark": "hollow_cylinder", "mode": cfg["mode"],
-        "time_s": float(run.flow_time[k]), "mech_time_s": float(run.time[k]),
-        "b": cfg["b"], "alpha": cfg["alpha"], "nu": cons.nu, "E_Pa": cons.E,
-        "r_i_m": run.r_i, "r_o_m": run.r_o, "p_i_Pa": cfg["p_i"], "p_m_Pa": cfg["p_m"],
-        "bin_centers_m": c.tolist(), "constants_used": primary,
+        "benchmark": "hollow_cylinder",
+        "mode": cfg["mode"],
+        "time_s": float(run.flow_time[k]),
+        "mech_time_s": float(run.time[k]),
+        "b": cfg["b"],
+        "alpha": cfg["alpha"],
+        "nu": cons.nu,
+        "E_Pa": cons.E,
+        "r_i_m": run.r_i,
+        "r_o_m": run.r_o,
+        "p_i_Pa": cfg["p_i"],
+        "p_m_Pa": cfg["p_m"],
+        "bin_centers_m": c.tolist(),
+        "constants_used": primary,
     }
     if run.ur is not None:
         out["references"] = {
-            name: {"E_Pa": r.E, "nu": r.nu, "b": r.b,
-                   "displacement": _displacement_errors(run, r, c, u_sim, k)}
-            for name, r in refs.items()}
+            name: {
+                "E_Pa": r.E,
+                "nu": r.nu,
+                "b": r.b,
+                "displacement": _displacement_errors(run, r, c, u_sim, k),
+            }
+            for name, r in refs.items()
+        }
         out["displacement"] = out["references"][primary]["displacement"]
     p = run.pressure(k)
     if p is not None:
-        p_ref = an.bin_profile(run.r_n, an.hollow_cylinder_pressure(
-            np.clip(run.r_n, run.r_i, run.r_o), r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"]),
-            run.edges)[1]
+        p_ref = an.bin_profile(
+            run.r_n,
+            an.hollow_cylinder_pressure(
+                np.clip(run.r_n, run.r_i, run.r_o), r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"]
+            ),
+            run.edges,
+        )[1]
         out["pressure"] = {
-            "analytical": "Eq. 37", "sim_Pa": p_sim.tolist(), "ref_Pa": p_ref.tolist(),
+            "analytical": "Eq. 37",
+            "sim_Pa": p_sim.tolist(),
+            "ref_Pa": p_ref.tolist(),
             "max_abs_error_over_p_i": float(np.nanmax(np.abs(p_sim - p_ref)) / cfg["p_i"]),
             "rel_l2": _rel_l2(p_sim, p_ref),
         }
@@ -251,40 +284,67 @@ def cylinder_errors(run: CylinderRun, refs: dict | None = None) -> dict:
 
 def _displacement_errors(run: CylinderRun, cons, c, u_sim, k: int) -> dict:
     cfg = run.cfg
-    sol_p = an.hollow_cylinder_steady(np.clip(run.r_p, run.r_i, run.r_o), cons, r_i=run.r_i,
-                                      r_o=run.r_o, p_i=cfg["p_i"], p_m=cfg["p_m"])
+    sol_p = an.hollow_cylinder_steady(
+        np.clip(run.r_p, run.r_i, run.r_o),
+        cons,
+        r_i=run.r_i,
+        r_o=run.r_o,
+        p_i=cfg["p_i"],
+        p_m=cfg["p_m"],
+    )
     u_ref = an.bin_profile(run.r_p, sol_p.displacement, run.edges)[1]
     rel_u = u_sim / u_ref - 1.0
     inner = c <= 0.5 * (run.r_i + run.r_o)
     out = {
         "analytical": "hollow_cylinder_steady (plane strain, free outer surface, p_m = p_i)",
-        "sim_m": u_sim.tolist(), "ref_m": u_ref.tolist(), "rel_error": rel_u.tolist(),
+        "sim_m": u_sim.tolist(),
+        "ref_m": u_ref.tolist(),
+        "rel_error": rel_u.tolist(),
         "inner_half_max_abs_rel": float(np.max(np.abs(rel_u[inner]))),
         "inner_half_rel_l2": _rel_l2(u_sim[inner], u_ref[inner]),
         "wall_max_abs_rel": float(np.max(np.abs(rel_u))),
         "wall_rel_l2": _rel_l2(u_sim, u_ref),
         "bore_sim_m": run.bore_displacement(k),
-        "bore_ref_m": float(an.hollow_cylinder_steady(run.r_i, cons, r_i=run.r_i, r_o=run.r_o,
-                                                      p_i=cfg["p_i"], p_m=cfg["p_m"])
-                            .displacement),
+        "bore_ref_m": float(
+            an.hollow_cylinder_steady(
+                run.r_i, cons, r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"], p_m=cfg["p_m"]
+            ).displacement
+        ),
     }
     # the references of other boundary conditions (what the paper's Eq. 38 stands for, and
     # a held outer surface), to show how far they are from the simulated setup
     alt = {}
-    for name, plane, outer in (("2d_plane_stress_free_outer_eq38", "2d", "free"),
-                               ("plane_strain_fixed_outer", "strain", "fixed")):
-        ref = an.bin_profile(run.r_p, an.hollow_cylinder_steady(
-            np.clip(run.r_p, run.r_i, run.r_o), cons, r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"],
-            p_m=cfg["p_m"], plane=plane, outer=outer).displacement, run.edges)[1]
+    for name, plane, outer in (
+        ("2d_plane_stress_free_outer_eq38", "2d", "free"),
+        ("plane_strain_fixed_outer", "strain", "fixed"),
+    ):
+        ref = an.bin_profile(
+            run.r_p,
+            an.hollow_cylinder_steady(
+                np.clip(run.r_p, run.r_i, run.r_o),
+                cons,
+                r_i=run.r_i,
+                r_o=run.r_o,
+                p_i=cfg["p_i"],
+                p_m=cfg["p_m"],
+                plane=plane,
+                outer=outer,
+            ).displacement,
+            run.edges,
+        )[1]
         with np.errstate(invalid="ignore", divide="ignore"):
             rel = u_sim / ref - 1.0
-        alt[name] = {"ref_m": ref.tolist(), "inner_half_max_abs_rel": float(np.max(np.abs(rel[inner]))),
-                     "outer_bin_rel": float(rel[-1])}
+        alt[name] = {
+            "ref_m": ref.tolist(),
+            "inner_half_max_abs_rel": float(np.max(np.abs(rel[inner]))),
+            "outer_bin_rel": float(rel[-1]),
+        }
     out["other_references"] = alt
     if run.time.size > 1:
         u_prev = run.profile(k - 1)[2]
         out["change_from_previous_output_rel"] = float(
-            np.max(np.abs(u_sim - u_prev)) / np.max(np.abs(u_sim)))
+            np.max(np.abs(u_sim - u_prev)) / np.max(np.abs(u_sim))
+        )
     return out
 
 
@@ -307,22 +367,29 @@ def plot_run(run: CylinderRun, err: dict, path: Path, cons=None) -> Path:
     cfg = run.cfg
     cons = constants(cfg) if cons is None else cons
     r = _curve_r(run.r_i, run.r_o)
-    sol = an.hollow_cylinder_steady(r, cons, r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"], p_m=cfg["p_m"])
+    sol = an.hollow_cylinder_steady(
+        r, cons, r_i=run.r_i, r_o=run.r_o, p_i=cfg["p_i"], p_m=cfg["p_m"]
+    )
     c = np.asarray(err["bin_centers_m"])
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     if "pressure" in err:
         ax[0].plot(r / run.r_i, sol.pressure / cfg["p_i"], "k-", label="Eq. 37")
-        ax[0].plot(c / run.r_i, np.asarray(err["pressure"]["sim_Pa"]) / cfg["p_i"], "o",
-                   label="M-LDPM")
+        ax[0].plot(
+            c / run.r_i, np.asarray(err["pressure"]["sim_Pa"]) / cfg["p_i"], "o", label="M-LDPM"
+        )
     ax[0].set(xlabel="r / r_i", ylabel="p / p_i", title=f"pressure, t = {err['time_s']:.3g} s")
     ax[0].legend()
     scale = run.r_i * cfg["p_i"] / cons.E
     ax[1].plot(r / run.r_i, sol.displacement / scale, "k-", label="steady poroelastic")
     if "displacement" in err:
-        ax[1].plot(c / run.r_i, np.asarray(err["displacement"]["sim_m"]) / scale, "o",
-                   label="M-LDPM")
-    ax[1].set(xlabel="r / r_i", ylabel="(u / r_i) / (p_i / E)",
-              title=f"b = {cfg['b']:g}, nu = {cons.nu:.3g}")
+        ax[1].plot(
+            c / run.r_i, np.asarray(err["displacement"]["sim_m"]) / scale, "o", label="M-LDPM"
+        )
+    ax[1].set(
+        xlabel="r / r_i",
+        ylabel="(u / r_i) / (p_i / E)",
+        title=f"b = {cfg['b']:g}, nu = {cons.nu:.3g}",
+    )
     ax[1].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -340,8 +407,9 @@ def run(case: Case | CaseConfig, out_dir: Path) -> list[Path]:
     path = Path(out_dir) / "errors.json"
     path.write_text(json.dumps(err, indent=2) + "\n")
     made.append(path)
-    made.append(plot_run(cr, err, Path(out_dir) / "cylinder_profile.png",
-                         refs[err["constants_used"]]))
+    made.append(
+        plot_run(cr, err, Path(out_dir) / "cylinder_profile.png", refs[err["constants_used"]])
+    )
     return made
 
 
@@ -378,8 +446,12 @@ def _groups(rows: list[dict]) -> dict:
 
 def _stats(vals) -> dict:
     v = np.asarray(vals, dtype=float)
-    return {"mean": float(np.mean(v)), "min": float(np.min(v)), "max": float(np.max(v)),
-            "n": int(v.size)}
+    return {
+        "mean": float(np.mean(v)),
+        "min": float(np.min(v)),
+        "max": float(np.max(v)),
+        "n": int(v.size),
+    }
 
 
 def sweep_table(rows: list[dict]) -> list[dict]:
@@ -387,15 +459,24 @@ def sweep_table(rows: list[dict]) -> list[dict]:
     rows = [e for e in rows if "displacement" in e]
     table = []
     for (nu, b), es in _groups(rows).items():
-        t = {"nu": nu, "b": b, "seeds": sorted(e.get("seed") for e in es),
-             "u_inner_half_max_abs_rel": _stats([e["displacement"]["inner_half_max_abs_rel"] for e in es]),
-             "u_inner_half_rel_l2": _stats([e["displacement"]["inner_half_rel_l2"] for e in es]),
-             "u_wall_max_abs_rel": _stats([e["displacement"]["wall_max_abs_rel"] for e in es]),
-             "u_bore_rel": _stats([e["displacement"]["bore_sim_m"] / e["displacement"]["bore_ref_m"] - 1
-                                   for e in es]),
-             "u_outer_bin_rel": _stats([e["displacement"]["rel_error"][-1] for e in es])}
+        t = {
+            "nu": nu,
+            "b": b,
+            "seeds": sorted(e.get("seed") for e in es),
+            "u_inner_half_max_abs_rel": _stats(
+                [e["displacement"]["inner_half_max_abs_rel"] for e in es]
+            ),
+            "u_inner_half_rel_l2": _stats([e["displacement"]["inner_half_rel_l2"] for e in es]),
+            "u_wall_max_abs_rel": _stats([e["displacement"]["wall_max_abs_rel"] for e in es]),
+            "u_bore_rel": _stats(
+                [e["displacement"]["bore_sim_m"] / e["displacement"]["bore_ref_m"] - 1 for e in es]
+            ),
+            "u_outer_bin_rel": _stats([e["displacement"]["rel_error"][-1] for e in es]),
+        }
         if all("pressure" in e for e in es):
-            t["p_max_abs_error_over_p_i"] = _stats([e["pressure"]["max_abs_error_over_p_i"] for e in es])
+            t["p_max_abs_error_over_p_i"] = _stats(
+                [e["pressure"]["max_abs_error_over_p_i"] for e in es]
+            )
         walls = [e["wall_s"] for e in es if e.get("wall_s") is not None]
         if walls:
             t["wall_s"] = _stats(walls)
@@ -408,22 +489,29 @@ def _fmt_pct(s: dict) -> str:
 
 
 def markdown_table(table: list[dict]) -> str:
-    lines = ["| nu | b | seeds | p: max abs err / p_i [%] | u: inner-half max abs rel [%] | "
-             "u: inner-half rel L2 [%] | u: whole-wall max abs rel [%] | u at r_o: rel [%] | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| nu | b | seeds | p: max abs err / p_i [%] | u: inner-half max abs rel [%] | "
+        "u: inner-half rel L2 [%] | u: whole-wall max abs rel [%] | u at r_o: rel [%] | wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for t in table:
         p = _fmt_pct(t["p_max_abs_error_over_p_i"]) if "p_max_abs_error_over_p_i" in t else "-"
         w = f"{t['wall_s']['mean']:.0f}" if "wall_s" in t else "-"
-        lines.append(f"| {t['nu']:g} | {t['b']:g} | {len(t['seeds'])} | {p} | "
-                     f"{_fmt_pct(t['u_inner_half_max_abs_rel'])} | {_fmt_pct(t['u_inner_half_rel_l2'])} | "
-                     f"{_fmt_pct(t['u_wall_max_abs_rel'])} | {_fmt_pct(t['u_outer_bin_rel'])} | {w} |")
+        lines.append(
+            f"| {t['nu']:g} | {t['b']:g} | {len(t['seeds'])} | {p} | "
+            f"{_fmt_pct(t['u_inner_half_max_abs_rel'])} | {_fmt_pct(t['u_inner_half_rel_l2'])} | "
+            f"{_fmt_pct(t['u_wall_max_abs_rel'])} | {_fmt_pct(t['u_outer_bin_rel'])} | {w} |"
+        )
     return "\n".join(lines) + "\n\nmean over seeds (min..max)\n"
 
 
 def runs_markdown(rows: list[dict], label) -> str:
     """One line per run: mesh counts, wall time and each process's share of waiting."""
-    lines = ["| run | particles | tets | facets | flow nodes | flow elements | wall [s] | "
-             "mech waiting [%] | flow waiting [%] |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | particles | tets | facets | flow nodes | flow elements | wall [s] | "
+        "mech waiting [%] | flow waiting [%] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for e in rows:
         c = e.get("counts") or {}
         w = e.get("wait_share") or {}
@@ -432,9 +520,11 @@ def runs_markdown(rows: list[dict], label) -> str:
             return f"{100 * w[role]:.1f}" if w.get(role) is not None else "-"
 
         wall = f"{e['wall_s']:.1f}" if e.get("wall_s") is not None else "-"
-        lines.append(f"| {label(e)} | {c.get('particles', '-')} | {c.get('tets', '-')} | "
-                     f"{c.get('facets', '-')} | {c.get('flow_nodes', '-')} | "
-                     f"{c.get('flow_elements', '-')} | {wall} | {pct('mech')} | {pct('flow')} |")
+        lines.append(
+            f"| {label(e)} | {c.get('particles', '-')} | {c.get('tets', '-')} | "
+            f"{c.get('facets', '-')} | {c.get('flow_nodes', '-')} | "
+            f"{c.get('flow_elements', '-')} | {wall} | {pct('mech')} | {pct('flow')} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -446,20 +536,41 @@ def plot_sweep_pressure(rows: list[dict], path: Path) -> Path | None:
     e0 = with_p[0]
     r_i, r_o, p_i = e0["r_i_m"], e0["r_o_m"], e0["p_i_Pa"]
     r = _curve_r(r_i, r_o)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(5.5, 6), sharex=True,
-                                  gridspec_kw={"height_ratios": [2, 1]})
-    ax.plot(r / r_i, an.hollow_cylinder_pressure(r, r_i=r_i, r_o=r_o, p_i=p_i) / p_i, "k-",
-            label="Eq. 37")
+    fig, (ax, ax2) = plt.subplots(
+        2, 1, figsize=(5.5, 6), sharex=True, gridspec_kw={"height_ratios": [2, 1]}
+    )
+    ax.plot(
+        r / r_i,
+        an.hollow_cylinder_pressure(r, r_i=r_i, r_o=r_o, p_i=p_i) / p_i,
+        "k-",
+        label="Eq. 37",
+    )
     c = np.asarray(e0["bin_centers_m"]) / r_i
     ps = np.array([np.asarray(e["pressure"]["sim_Pa"]) / e["p_i_Pa"] for e in with_p])
-    ax.errorbar(c, ps.mean(0), yerr=[ps.mean(0) - ps.min(0), ps.max(0) - ps.mean(0)], fmt="o",
-                capsize=3, label=f"M-LDPM, mean of {len(with_p)} runs (min..max)")
+    ax.errorbar(
+        c,
+        ps.mean(0),
+        yerr=[ps.mean(0) - ps.min(0), ps.max(0) - ps.mean(0)],
+        fmt="o",
+        capsize=3,
+        label=f"M-LDPM, mean of {len(with_p)} runs (min..max)",
+    )
     ax.set(ylabel="p / p_i", title="steady radial pressure (Fig. 13)")
     ax.legend()
-    err = 100.0 * np.array([(np.asarray(e["pressure"]["sim_Pa"]) - np.asarray(e["pressure"]["ref_Pa"]))
-                            / e["p_i_Pa"] for e in with_p])
-    ax2.errorbar(c, err.mean(0), yerr=[err.mean(0) - err.min(0), err.max(0) - err.mean(0)],
-                 fmt="o", capsize=3)
+    err = 100.0 * np.array(
+        [
+            (np.asarray(e["pressure"]["sim_Pa"]) - np.asarray(e["pressure"]["ref_Pa"]))
+            / e["p_i_Pa"]
+            for e in with_p
+        ]
+    )
+    ax2.errorbar(
+        c,
+        err.mean(0),
+        yerr=[err.mean(0) - err.min(0), err.max(0) - err.mean(0)],
+        fmt="o",
+        capsize=3,
+    )
     ax2.axhline(0.0, color="k", lw=0.8)
     for y in (-1.0, 1.0):
         ax2.axhline(y, color="0.6", ls=":", lw=1)
@@ -471,8 +582,11 @@ def plot_sweep_pressure(rows: list[dict], path: Path) -> Path | None:
 
 
 def plot_sweep_displacement(rows: list[dict], nu: float, path: Path) -> Path | None:
-    groups = {b: es for (n, b), es in _groups([e for e in rows if "displacement" in e]).items()
-              if abs(n - nu) < 1e-6}
+    groups = {
+        b: es
+        for (n, b), es in _groups([e for e in rows if "displacement" in e]).items()
+        if abs(n - nu) < 1e-6
+    }
     if not groups:
         return None
     plt = _plt()
@@ -482,21 +596,39 @@ def plot_sweep_displacement(rows: list[dict], nu: float, path: Path) -> Path | N
         r_i, r_o = e0["r_i_m"], e0["r_o_m"]
         cons = an.PoroelasticConstants(E=e0["E_Pa"], nu=e0["nu"], b=b, M_b=1e10)
         r = _curve_r(r_i, r_o)
-        sol = an.hollow_cylinder_steady(r, cons, r_i=r_i, r_o=r_o, p_i=e0["p_i_Pa"], p_m=e0["p_m_Pa"])
+        sol = an.hollow_cylinder_steady(
+            r, cons, r_i=r_i, r_o=r_o, p_i=e0["p_i_Pa"], p_m=e0["p_m_Pa"]
+        )
         color = f"C{i}"
         ax.plot(r / r_i, sol.u_bar_over_p_bar, "-", color=color, label=f"analytical, b = {b:g}")
         scale = r_i * e0["p_i_Pa"] / e0["E_Pa"]
         us = np.array([np.asarray(e["displacement"]["sim_m"]) / scale for e in es])
         m = us.mean(0)
         cb = np.asarray(e0["bin_centers_m"]) / r_i
-        ax.errorbar(cb, m, yerr=[m - us.min(0), us.max(0) - m],
-                    fmt="o", color=color, capsize=3, label=f"M-LDPM, b = {b:g} ({len(es)} seeds)")
+        ax.errorbar(
+            cb,
+            m,
+            yerr=[m - us.min(0), us.max(0) - m],
+            fmt="o",
+            color=color,
+            capsize=3,
+            label=f"M-LDPM, b = {b:g} ({len(es)} seeds)",
+        )
         ref = np.mean([np.asarray(e["displacement"]["ref_m"]) / scale for e in es], axis=0)
-        ax.plot(cb, ref, "x", color=color, ms=7,
-                label="x: analytical, averaged as the simulation" if i == 0 else None)
+        ax.plot(
+            cb,
+            ref,
+            "x",
+            color=color,
+            ms=7,
+            label="x: analytical, averaged as the simulation" if i == 0 else None,
+        )
     ax.axvline(0.5 * (1 + r_o / r_i), color="0.7", ls=":", lw=1)
-    ax.set(xlabel="r / r_i", ylabel="(u / r_i) / (p_i / E)",
-           title=f"steady radial displacement, nu = {nu:g} (Figs. 14-16)")
+    ax.set(
+        xlabel="r / r_i",
+        ylabel="(u / r_i) / (p_i / E)",
+        title=f"steady radial displacement, nu = {nu:g} (Figs. 14-16)",
+    )
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -516,8 +648,11 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
     p.write_text(json.dumps({"table": table, "runs": rows}, indent=2) + "\n")
     made.append(p)
     p = out_dir / "cylinder_errors.md"
-    p.write_text(markdown_table(table) + "\n" + runs_markdown(
-        rows, lambda e: f"nu = {e['nu']:.2g}, b = {e['b']:g}, seed {e.get('seed')}"))
+    p.write_text(
+        markdown_table(table)
+        + "\n"
+        + runs_markdown(rows, lambda e: f"nu = {e['nu']:.2g}, b = {e['b']:g}, seed {e.get('seed')}")
+    )
     made.append(p)
     f = plot_sweep_pressure(rows, out_dir / "cylinder_pressure.png")
     if f:
@@ -530,10 +665,15 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
     return made
 
 
-
 # ------------------------------------------------------------------ lattice diagnostic
-def lattice_check(mesh_path, r_i: float | None = None, r_o: float | None = None,
-                  inner: str = "inner", outer: str = "outer", area: str = "projected"):
+def lattice_check(
+    mesh_path,
+    r_i: float | None = None,
+    r_o: float | None = None,
+    inner: str = "inner",
+    outer: str = "outer",
+    area: str = "projected",
+):
     """Steady Darcy flow on a mesh's flow lattice alone, Dirichlet 1 on ``inner``, 0 on ``outer``.
 
     Assembles the conductances ``A / l`` of ``mesh.flow`` (``area = "projected"``: the
@@ -554,8 +694,9 @@ def lattice_check(mesh_path, r_i: float | None = None, r_o: float | None = None,
     cond = (fl.area if area == "projected" else fl.face_area) / fl.length
     i, j = fl.nodes[:, 0], fl.nodes[:, 1]
     n = fl.n_nodes
-    K = sp.coo_matrix((np.r_[cond, cond, -cond, -cond], (np.r_[i, j, i, j], np.r_[i, j, j, i])),
-                      shape=(n, n)).tocsr()
+    K = sp.coo_matrix(
+        (np.r_[cond, cond, -cond, -cond], (np.r_[i, j, i, j], np.r_[i, j, j, i])), shape=(n, n)
+    ).tocsr()
     fixed, val = np.zeros(n, bool), np.zeros(n)
     for name, v in ((inner, 1.0), (outer, 0.0)):
         f = np.asarray(m.face_sets[name])
@@ -572,7 +713,8 @@ def lattice_check(mesh_path, r_i: float | None = None, r_o: float | None = None,
         out["flow_rate_over_exact"] = q / (2.0 * np.pi * d / np.log(r_o / r_i))
         edges = np.linspace(r_i, r_o, N_BINS + 1)
         ref = an.hollow_cylinder_pressure(np.clip(r, r_i, r_o), r_i=r_i, r_o=r_o, p_i=1.0)
-        out["pressure_error_over_p_i"] = (an.bin_profile(r, p, edges)[1]
-                                          - an.bin_profile(r, ref, edges)[1]).tolist()
+        out["pressure_error_over_p_i"] = (
+            an.bin_profile(r, p, edges)[1] - an.bin_profile(r, ref, edges)[1]
+        ).tolist()
         out["bore_face_node_mean_radius_m"] = float(r[nt + np.asarray(m.face_sets[inner])].mean())
     return out

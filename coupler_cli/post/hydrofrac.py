@@ -77,10 +77,12 @@ def read(case: Case, sections) -> dict:
     sec = case.section("post")
     sec.get_str("benchmark")
     sec.get_int("n_bins", N_BINS, min=2)
-    crit = {"runaway": sec.get_float("runaway", RUNAWAY, min_exclusive=0.0, max=100.0),
-            "tangent": sec.get_float("tangent", TANGENT, min_exclusive=1.0, max=1e3)}
+    crit = {
+        "runaway": sec.get_float("runaway", RUNAWAY, min_exclusive=0.0, max=100.0),
+        "tangent": sec.get_float("tangent", TANGENT, min_exclusive=1.0, max=1e3),
+    }
     slab = sec.get_float("slice", SLICE, min_exclusive=0.0, max=0.5)
-    read_option(sec)              # [post] constants, kept in base["constants"]
+    read_option(sec)  # [post] constants, kept in base["constants"]
     sec.reject_unknown()
     bore = _load_on(sections.get("mech"), "pressure", "inner")
     return {**base, "crit": crit, "slice": slab, "bore_load": bore}
@@ -146,7 +148,11 @@ class HydrofracRun:
             c = 0.5 * (self.edges[:-1] + self.edges[1:])
             u = an.bin_profile(self.r_p, self.ur[k], self.edges)[1] if self.ur is not None else nan
             j = self._flow_frame(k)
-            p = an.bin_profile(self.r_n, self.flow.pressure[j], self.edges)[1] if j is not None else nan
+            p = (
+                an.bin_profile(self.r_n, self.flow.pressure[j], self.edges)[1]
+                if j is not None
+                else nan
+            )
             rows += [(self.flow_time[k], *v) for v in zip(c, p, u, strict=True)]
         return write_profiles(self.dir / "profiles.csv", rows)
 
@@ -157,13 +163,23 @@ class HydrofracRun:
             w = csv.writer(f)
             w.writerow(("time_s", "mech_time_s", "bore_pressure_Pa", "bore_displacement_m"))
             for k in range(self.time.size):
-                w.writerow([f"{v:.10g}" for v in (self.flow_time[k], self.time[k], self.p_bore[k],
-                                                  np.nan if u is None else u[k])])
+                w.writerow(
+                    [
+                        f"{v:.10g}"
+                        for v in (
+                            self.flow_time[k],
+                            self.time[k],
+                            self.p_bore[k],
+                            np.nan if u is None else u[k],
+                        )
+                    ]
+                )
         return path
 
 
-def peak_pressure(p: np.ndarray, u: np.ndarray, runaway: float = RUNAWAY,
-                  tangent: float = TANGENT) -> dict:
+def peak_pressure(
+    p: np.ndarray, u: np.ndarray, runaway: float = RUNAWAY, tangent: float = TANGENT
+) -> dict:
     """Failure bore pressure of a pressure-controlled curve ``(p_k, u_k)``.
 
     The elastic secant compliance ``C_e`` is the median of ``u/p`` over the
@@ -196,13 +212,19 @@ def peak_pressure(p: np.ndarray, u: np.ndarray, runaway: float = RUNAWAY,
     hs = np.flatnonzero(bad_s)
     ks = int(hs[0] - 1) if hs.size else None
     fin = np.flatnonzero(np.isfinite(ratio))
-    return {"index": k, "pressure_Pa": float(p[k]), "displacement_m": float(u[k]),
-            "elastic_compliance_m_per_Pa": c_e, "ran_away": bool(failed),
-            "criterion": f"start of the first output interval with du/dp > {tangent:g} x elastic u/p",
-            "secant_index": ks, "secant_pressure_Pa": float(p[ks]) if ks is not None else None,
-            "secant_criterion": f"last output before u/p > (1 + {runaway:g}) x elastic u/p",
-            "last_output_compliance_ratio": float(ratio[fin[-1]]) if fin.size else None,
-            "max_pressure_Pa": float(p[fin[-1]]) if fin.size else None}
+    return {
+        "index": k,
+        "pressure_Pa": float(p[k]),
+        "displacement_m": float(u[k]),
+        "elastic_compliance_m_per_Pa": c_e,
+        "ran_away": bool(failed),
+        "criterion": f"start of the first output interval with du/dp > {tangent:g} x elastic u/p",
+        "secant_index": ks,
+        "secant_pressure_Pa": float(p[ks]) if ks is not None else None,
+        "secant_criterion": f"last output before u/p > (1 + {runaway:g}) x elastic u/p",
+        "last_output_compliance_ratio": float(ratio[fin[-1]]) if fin.size else None,
+        "max_pressure_Pa": float(p[fin[-1]]) if fin.size else None,
+    }
 
 
 def moments(peak: dict, u: np.ndarray) -> list[int]:
@@ -222,13 +244,21 @@ def errors(hr: HydrofracRun, crit: dict) -> dict:
     # with [post] constants = "measured" it is the lattice's own isotropic E
     E = {"affine": E_aff}
     if cfg["constants"] == "measured":
-        E["measured"] = measured.isotropic(hr.dir, measured.run_mesh(hr.case, hr.dir),
-                                           cfg["E0"], cfg["alpha"], cfg["b"])["E"]
-    out = {"benchmark": "hydrofrac", "b": cfg["b"], "mode": cfg["mode"], "r_i_m": hr.r_i,
-           "E_Pa": E[cfg["constants"]], "constants_used": cfg["constants"],
-           **{f"E_Pa_{k}": v for k, v in E.items()},
-           "times_s": hr.flow_time.tolist(), "mech_times_s": hr.time.tolist(),
-           "bore_pressure_Pa": hr.p_bore.tolist()}
+        E["measured"] = measured.isotropic(
+            hr.dir, measured.run_mesh(hr.case, hr.dir), cfg["E0"], cfg["alpha"], cfg["b"]
+        )["E"]
+    out = {
+        "benchmark": "hydrofrac",
+        "b": cfg["b"],
+        "mode": cfg["mode"],
+        "r_i_m": hr.r_i,
+        "E_Pa": E[cfg["constants"]],
+        "constants_used": cfg["constants"],
+        **{f"E_Pa_{k}": v for k, v in E.items()},
+        "times_s": hr.flow_time.tolist(),
+        "mech_times_s": hr.time.tolist(),
+        "bore_pressure_Pa": hr.p_bore.tolist(),
+    }
     u = hr.bore_displacement()
     if u is not None:
         pk = peak_pressure(hr.p_bore, u, **crit)
@@ -256,8 +286,15 @@ def crack_map(ax, hr: HydrofracRun, k: int, slab: float, vmax: float | None = No
     x, y, ww = xc[m, 0][order], xc[m, 1][order], w[m][order] * 1e6
     hi = vmax or (max(float(ww.max()), 1.0) if ww.size else 1.0)
     ax.add_patch(_annulus(hr.r_i, hr.r_o))
-    sc = ax.scatter(x, y, c=np.clip(ww, 0.1, hi), s=2, cmap="inferno_r",
-                    norm=LogNorm(vmin=0.1, vmax=max(hi, 0.2)), linewidths=0)
+    sc = ax.scatter(
+        x,
+        y,
+        c=np.clip(ww, 0.1, hi),
+        s=2,
+        cmap="inferno_r",
+        norm=LogNorm(vmin=0.1, vmax=max(hi, 0.2)),
+        linewidths=0,
+    )
     _frame(ax, hr)
     return sc
 
@@ -273,8 +310,9 @@ def pressure_map(ax, hr: HydrofracRun, k_time: float, slab: float, p_ref: float)
     xc, yc = X[m, 0][tri.triangles].mean(1), X[m, 1][tri.triangles].mean(1)
     tri.set_mask(np.hypot(xc, yc) < hr.r_i)
     levels = np.linspace(0.0, 1.0, 21)
-    sc = ax.tricontourf(tri, hr.flow.pressure[j, m] / p_ref, levels=levels, cmap="viridis",
-                        extend="both")
+    sc = ax.tricontourf(
+        tri, hr.flow.pressure[j, m] / p_ref, levels=levels, cmap="viridis", extend="both"
+    )
     _frame(ax, hr)
     return sc
 
@@ -299,8 +337,14 @@ def plot_curve(err: dict, path: Path) -> Path:
     p = np.asarray(err["bore_pressure_Pa"]) / E
     ax.plot(u, p, "o-", ms=3, label=f"b = {err['b']:g}")
     pk = err["peak"]
-    ax.plot(pk["displacement_m"] / r_i, pk["pressure_Pa"] / E, "ks", mfc="none", ms=9,
-            label=f"failure: {pk['pressure_Pa'] / 1e6:.2f} MPa")
+    ax.plot(
+        pk["displacement_m"] / r_i,
+        pk["pressure_Pa"] / E,
+        "ks",
+        mfc="none",
+        ms=9,
+        label=f"failure: {pk['pressure_Pa'] / 1e6:.2f} MPa",
+    )
     ax.set(xlabel="u(r_i) / r_i", ylabel="p_i / E", title="bore pressure vs bore displacement")
     ax.set_xlim(0.0, min(float(np.nanmax(u)), 4.0 * pk["displacement_m"] / r_i))
     ax.legend()
@@ -364,8 +408,12 @@ def _load_variants(out_dir: Path, results: list[dict]) -> list[dict]:
         if not (d / "errors.json").is_file():
             run(case, d)
         e = json.loads((d / "errors.json").read_text())
-        e.update(dir=res["dir"], seed=getattr(case.mesh, "seed", None), case=case,
-                 exit_code=res.get("exit_code"))
+        e.update(
+            dir=res["dir"],
+            seed=getattr(case.mesh, "seed", None),
+            case=case,
+            exit_code=res.get("exit_code"),
+        )
         s = d / "summary.json"
         if s.is_file():
             sj = json.loads(s.read_text())
@@ -392,13 +440,17 @@ def peak_table(rows: list[dict]) -> list[dict]:
     table = []
     for b in sorted({e["b"] for e in rows if "peak" in e}):
         es = [e for e in rows if e["b"] == b and "peak" in e]
-        t = {"b": b, "mode": es[0]["mode"], "seeds": [e["seed"] for e in es],
-             "peak_Pa": _stats([e["peak"]["pressure_Pa"] for e in es]),
-             "peak_per_seed_Pa": [e["peak"]["pressure_Pa"] for e in es],
-             "peak_std_Pa": float(np.std([e["peak"]["pressure_Pa"] for e in es])),
-             "ran_away": [e["peak"]["ran_away"] for e in es],
-             "secant_per_seed_Pa": [e["peak"].get("secant_pressure_Pa") for e in es],
-             "u_at_peak_m": _stats([e["peak"]["displacement_m"] for e in es])}
+        t = {
+            "b": b,
+            "mode": es[0]["mode"],
+            "seeds": [e["seed"] for e in es],
+            "peak_Pa": _stats([e["peak"]["pressure_Pa"] for e in es]),
+            "peak_per_seed_Pa": [e["peak"]["pressure_Pa"] for e in es],
+            "peak_std_Pa": float(np.std([e["peak"]["pressure_Pa"] for e in es])),
+            "ran_away": [e["peak"]["ran_away"] for e in es],
+            "secant_per_seed_Pa": [e["peak"].get("secant_pressure_Pa") for e in es],
+            "u_at_peak_m": _stats([e["peak"]["displacement_m"] for e in es]),
+        }
         walls = [e["wall_s"] for e in es if e.get("wall_s") is not None]
         if walls:
             t["wall_s"] = _stats(walls)
@@ -407,10 +459,12 @@ def peak_table(rows: list[dict]) -> list[dict]:
 
 
 def peak_markdown(table: list[dict]) -> str:
-    lines = ["| b | run | seeds | failure bore pressure, mean [MPa] | min..max [MPa] | std [MPa] | "
-             "per seed [MPa] | ran away | u(r_i) at failure [um] | secant +50 % per seed [MPa] | "
-             "wall per run [s] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| b | run | seeds | failure bore pressure, mean [MPa] | min..max [MPa] | std [MPa] | "
+        "per seed [MPa] | ran away | u(r_i) at failure [um] | secant +50 % per seed [MPa] | "
+        "wall per run [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
 
     def mpa(v):
         return f"{v / 1e6:.2f}" if v is not None else "-"
@@ -421,9 +475,11 @@ def peak_markdown(table: list[dict]) -> str:
         sec = ", ".join(mpa(v) for v in t.get("secant_per_seed_Pa", []))
         ran = ", ".join("yes" if r else "no" for r in t["ran_away"])
         w = f"{t['wall_s']['mean']:.0f}" if "wall_s" in t else "-"
-        lines.append(f"| {t['b']:g} | {t['mode']} | {len(t['seeds'])} | {s['mean'] / 1e6:.2f} | "
-                     f"{s['min'] / 1e6:.2f}..{s['max'] / 1e6:.2f} | {t['peak_std_Pa'] / 1e6:.2f} | {per} | "
-                     f"{ran} | {t['u_at_peak_m']['mean'] * 1e6:.1f} | {sec} | {w} |")
+        lines.append(
+            f"| {t['b']:g} | {t['mode']} | {len(t['seeds'])} | {s['mean'] / 1e6:.2f} | "
+            f"{s['min'] / 1e6:.2f}..{s['max'] / 1e6:.2f} | {t['peak_std_Pa'] / 1e6:.2f} | {per} | "
+            f"{ran} | {t['u_at_peak_m']['mean'] * 1e6:.1f} | {sec} | {w} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -444,14 +500,26 @@ def plot_sweep_curves(rows: list[dict], path: Path) -> Path | None:
         color = f"C{i}"
         ax.plot(U.mean(0), p, "-", color=color, label=f"b = {b:g}: mean of {len(es)} seeds")
         ax.fill_betweenx(p, U.min(0), U.max(0), color=color, alpha=0.25, lw=0)
-        pk = np.array([[e["peak"]["displacement_m"] / r_i, e["peak"]["pressure_Pa"] / E] for e in es])
-        ax.errorbar(pk[:, 0].mean(), pk[:, 1].mean(),
-                    yerr=[[pk[:, 1].mean() - pk[:, 1].min()], [pk[:, 1].max() - pk[:, 1].mean()]],
-                    fmt="o", color=color, mfc="none", ms=9, capsize=4)
+        pk = np.array(
+            [[e["peak"]["displacement_m"] / r_i, e["peak"]["pressure_Pa"] / E] for e in es]
+        )
+        ax.errorbar(
+            pk[:, 0].mean(),
+            pk[:, 1].mean(),
+            yerr=[[pk[:, 1].mean() - pk[:, 1].min()], [pk[:, 1].max() - pk[:, 1].mean()]],
+            fmt="o",
+            color=color,
+            mfc="none",
+            ms=9,
+            capsize=4,
+        )
         x_max = max(x_max, 3.0 * float(pk[:, 0].max()))
     ax.set_xlim(0.0, x_max)
-    ax.set(xlabel="u(r_i) / r_i", ylabel="p_i / E",
-           title="hydraulic fracturing: bore pressure vs bore displacement (Fig. 17)")
+    ax.set(
+        xlabel="u(r_i) / r_i",
+        ylabel="p_i / E",
+        title="hydraulic fracturing: bore pressure vs bore displacement (Fig. 17)",
+    )
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -484,11 +552,18 @@ def _map_pair(out_dir: Path, rows: list[dict], b: float, slab: float, n_bins: in
                 sc = crack_map(axes[col], hr, k, slab) or sc
             else:
                 sc = pressure_map(axes[col], fr, hr.time[k], slab, max(hr.p_bore[k], 1.0))
-            axes[col].set_title(f"p_i = {hr.p_bore[k] / 1e6:.2f} MPa, "
-                                f"u/r_i = {e['bore_displacement_m'][k] / hr.r_i:.2e}", fontsize=9)
+            axes[col].set_title(
+                f"p_i = {hr.p_bore[k] / 1e6:.2f} MPa, "
+                f"u/r_i = {e['bore_displacement_m'][k] / hr.r_i:.2e}",
+                fontsize=9,
+            )
         if sc is not None:
-            fig.colorbar(sc, ax=axes.tolist(), shrink=0.8,
-                         label="normal crack opening [um]" if kind == "cracks" else "p / p_i")
+            fig.colorbar(
+                sc,
+                ax=axes.tolist(),
+                shrink=0.8,
+                label="normal crack opening [um]" if kind == "cracks" else "p / p_i",
+            )
         what = "crack openings" if kind == "cracks" else "pore pressure"
         src = "" if kind == "cracks" or fr is hr else " (flow-only companion run)"
         fig.suptitle(f"b = {b:g}, seed {e['seed']}: {what}, mid-height slice{src}", fontsize=10)
@@ -509,12 +584,20 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
     table = peak_table(rows)
     made = []
     p = out_dir / "hydrofrac_peaks.json"
-    p.write_text(json.dumps({"table": table, "runs": [{k: v for k, v in e.items() if k != "case"}
-                                                      for e in rows]}, indent=2) + "\n")
+    p.write_text(
+        json.dumps(
+            {"table": table, "runs": [{k: v for k, v in e.items() if k != "case"} for e in rows]},
+            indent=2,
+        )
+        + "\n"
+    )
     made.append(p)
     p = out_dir / "hydrofrac_peaks.md"
-    p.write_text(peak_markdown(table) + "\n" + runs_markdown(
-        rows, lambda e: f"b = {e['b']:g} ({e['mode']}), seed {e.get('seed')}"))
+    p.write_text(
+        peak_markdown(table)
+        + "\n"
+        + runs_markdown(rows, lambda e: f"b = {e['b']:g} ({e['mode']}), seed {e.get('seed')}")
+    )
     made.append(p)
     f = plot_sweep_curves(rows, out_dir / "hydrofrac_pressure_displacement.png")
     if f:

@@ -84,31 +84,51 @@ def cached(out_dir: Path, test: str, key: dict, compute: Callable[[], dict]) -> 
 
 
 def _material_key(mesh, E0: float, alpha: float, b: float) -> dict:
-    return {"mesh": mesh.fingerprint, "n_facets": int(mesh.facets.n), "E0": float(E0),
-            "alpha": float(alpha), "b": float(b)}
+    return {
+        "mesh": mesh.fingerprint,
+        "n_facets": int(mesh.facets.n),
+        "E0": float(E0),
+        "alpha": float(alpha),
+        "b": float(b),
+    }
 
 
 def isotropic(out_dir: Path, mesh, E0: float, alpha: float, b: float) -> dict:
     """The kinematic test's isotropic E, nu, K, G, H and the free specimen's b_eff
     (:func:`coupler_cli.calibrate.measure`), cached."""
+
     def go():
         from coupler_cli.calibrate import measure
 
         m = measure(mesh, E0, alpha, b, oedometer=False)
         c = m.measured
-        return {"E": c.E, "nu": c.nu, "K": c.K, "G": c.G, "H": c.H,
-                "b_eff": m.biot_effective if b > 0.0 else 0.0, "seconds": m.seconds}
+        return {
+            "E": c.E,
+            "nu": c.nu,
+            "K": c.K,
+            "G": c.G,
+            "H": c.H,
+            "b_eff": m.biot_effective if b > 0.0 else 0.0,
+            "seconds": m.seconds,
+        }
+
     return cached(out_dir, "isotropic", _material_key(mesh, E0, alpha, b), go)
 
 
 def column(out_dir: Path, mesh, bcs, top: str, col, E0: float, alpha: float, b: float) -> dict:
     """The supported column's H and b_m (:func:`coupler_cli.calibrate.column.column_constants`,
     the case's own ``[[mech.bc]]``, pressure on ``top``), cached."""
+
     def go():
         from coupler_cli.calibrate.column import column_constants
 
-        return column_constants(mesh, bcs, top, col.normal, col.L, col.top_nodes, E0, alpha,
-                                b).as_dict()
-    key = {**_material_key(mesh, E0, alpha, b), "top": top,
-           "bcs": [[bc.set, list(bc.components)] for bc in bcs]}
+        return column_constants(
+            mesh, bcs, top, col.normal, col.L, col.top_nodes, E0, alpha, b
+        ).as_dict()
+
+    key = {
+        **_material_key(mesh, E0, alpha, b),
+        "top": top,
+        "bcs": [[bc.set, list(bc.components)] for bc in bcs],
+    }
     return cached(out_dir, "column", key, go)

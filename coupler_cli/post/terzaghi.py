@@ -113,15 +113,26 @@ def _mech_load(case: Case, mech, top: str) -> tuple[str, float, tuple, float]:
     """(kind, value, vector, rise_time [mech s]) of the mechanical load on ``top``."""
     loads = [(i, ld) for i, ld in enumerate(mech.loads) if ld.set == top]
     if len(loads) != 1:
-        raise _err(case, "[[mech.load]]", f"mode 1 needs exactly one load on set {top!r} "
-                   f"(kind = \"pressure\", value = t* [Pa]), found {len(loads)}")
+        raise _err(
+            case,
+            "[[mech.load]]",
+            f"mode 1 needs exactly one load on set {top!r} "
+            f'(kind = "pressure", value = t* [Pa]), found {len(loads)}',
+        )
     i, load = loads[0]
     if load.kind not in ("pressure", "traction"):
-        raise _err(case, f"[mech.load[{i}]] kind", f"the Terzaghi load must be \"pressure\" or "
-                   f"\"traction\", got {load.kind!r}")
+        raise _err(
+            case,
+            f"[mech.load[{i}]] kind",
+            f'the Terzaghi load must be "pressure" or "traction", got {load.kind!r}',
+        )
     if load.history.kind not in ("constant", "ramp"):
-        raise _err(case, f"[mech.load[{i}]] history", f"the analytical reference knows a step "
-                   f"(\"constant\") or a linear \"ramp\", got {load.history.kind!r}")
+        raise _err(
+            case,
+            f"[mech.load[{i}]] history",
+            f"the analytical reference knows a step "
+            f'("constant") or a linear "ramp", got {load.history.kind!r}',
+        )
     return load.kind, load.value, tuple(float(x) for x in load.vector), load.history.rise_time
 
 
@@ -130,17 +141,25 @@ def _flow_bc(case: Case, flow, top: str) -> tuple[float, float]:
     reads it (a ramp without ``start`` starts at ``[flow.initial] p``)."""
     bcs = [bc for bc in flow.bcs if bc.set == top and bc.kind == "pressure"]
     if len(bcs) != 1:
-        raise _err(case, "[[flow.bc]]", f"Terzaghi needs one pressure bc on set {top!r} "
-                   f"(p = 0 in mode 1, p = p* in mode 2), found {len(bcs)}")
+        raise _err(
+            case,
+            "[[flow.bc]]",
+            f"Terzaghi needs one pressure bc on set {top!r} "
+            f"(p = 0 in mode 1, p = p* in mode 2), found {len(bcs)}",
+        )
     h = bcs[0].history
     where = bcs[0].key.removesuffix(" set")
     if h.kind == "constant":
         return h.end, 0.0
     if h.kind == "ramp" and h.start == 0.0:
         return h.end, h.rise_time
-    raise _err(case, f"{where} history", "the analytical reference knows a constant "
-               f"pressure or a ramp from start = 0 (this one starts at {h.start:g} Pa; a ramp "
-               "without start begins at [flow.initial] p)")
+    raise _err(
+        case,
+        f"{where} history",
+        "the analytical reference knows a constant "
+        f"pressure or a ramp from start = 0 (this one starts at {h.start:g} Pa; a ramp "
+        "without start begins at [flow.initial] p)",
+    )
 
 
 def read(case: Case, sections) -> Setup:
@@ -150,15 +169,21 @@ def read(case: Case, sections) -> Setup:
     sec.get_str("benchmark")
     mode = sec.get_int("mode")
     if mode not in (1, 2):
-        raise sec.error("mode", f"must be 1 (traction t* on the top) or 2 (fluid pressure p* "
-                        f"on the top), got {mode}")
+        raise sec.error(
+            "mode",
+            f"must be 1 (traction t* on the top) or 2 (fluid pressure p* on the top), got {mode}",
+        )
     top = sec.get_str("top", "top")
     n_bins = sec.get_int("n_bins", 10, min=2)
     fr = sec.get_list("fractions", list(DEFAULT_FRACTIONS))
-    if not fr or any(isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f <= 1
-                     for f in fr) or any(b <= a for a, b in zip(fr, fr[1:], strict=False)):
-        raise sec.error("fractions", f"must be increasing numbers in (0, 1] (output times / "
-                        f"t_sim), got {fr}")
+    if (
+        not fr
+        or any(isinstance(f, bool) or not isinstance(f, (int, float)) or not 0 < f <= 1 for f in fr)
+        or any(b <= a for a, b in zip(fr, fr[1:], strict=False))
+    ):
+        raise sec.error(
+            "fractions", f"must be increasing numbers in (0, 1] (output times / t_sim), got {fr}"
+        )
     source = read_option(sec)
     sec.reject_unknown()
     sched = sections.get("coupling")
@@ -167,17 +192,30 @@ def read(case: Case, sections) -> Setup:
     for f in fr:
         t = f * sched.t_sim
         if not any(sched.same_time(t, o) for o in sched.output_times):
-            raise _err(case, "[coupling] output_times", f"needs t_sim x {f:g} = {t:g} s for "
-                       f"[post] fractions; add it (output times are mech time)")
+            raise _err(
+                case,
+                "[coupling] output_times",
+                f"needs t_sim x {f:g} = {t:g} s for "
+                f"[post] fractions; add it (output times are mech time)",
+            )
     mech, flow = sections.get("mech"), sections.get("flow")
     if mech is None or flow is None or sections.get("biot") is None:
-        raise _err(case, "[mech.material]/[flow.material]/[biot]", "Terzaghi needs E0, "
-                   "alpha ([mech.material]), b ([biot]), M_b, kappa_0 > 0, mu_f "
-                   "([flow.material])")
+        raise _err(
+            case,
+            "[mech.material]/[flow.material]/[biot]",
+            "Terzaghi needs E0, "
+            "alpha ([mech.material]), b ([biot]), M_b, kappa_0 > 0, mu_f "
+            "([flow.material])",
+        )
     fm = flow.material
     const = PoroelasticConstants.from_ldpm(
-        E0=mech.material.E0, alpha=mech.material.alpha, b=sections["biot"], M_b=fm.M_b,
-        kappa_0=fm.kappa_0, mu_f=fm.mu_f)
+        E0=mech.material.E0,
+        alpha=mech.material.alpha,
+        b=sections["biot"],
+        M_b=fm.M_b,
+        kappa_0=fm.kappa_0,
+        mu_f=fm.mu_f,
+    )
     if const.consolidation_coefficient <= 0.0:
         raise _err(case, "[flow.material] kappa_0", "must be > 0 for consolidation")
     p_top, t_ramp = _flow_bc(case, flow, top)
@@ -190,20 +228,34 @@ def read(case: Case, sections) -> Setup:
         if kind == "pressure" and not load > 0.0:
             raise _err(case, "[[mech.load]] value", f"t* must be > 0 Pa (compression), got {load}")
         if p_top != 0.0:
-            raise _err(case, "[[flow.bc]] value", f"mode 1 drains the top: p = 0 there, got "
-                       f"{p_top:g} Pa")
+            raise _err(
+                case, "[[flow.bc]] value", f"mode 1 drains the top: p = 0 there, got {p_top:g} Pa"
+            )
     else:
         load, rise = p_top, t_ramp
         if load == 0.0:
             raise _err(case, "[[flow.bc]] value", "mode 2 needs p* != 0 on the top")
         for i, ld in enumerate(mech.loads):
             if ld.set == top and (ld.value != 0.0 or any(ld.vector)):
-                raise _err(case, f"[mech.load[{i}]]", "mode 2 has zero traction on the top; "
-                           "remove the load or set its value to 0")
-    return Setup(mode=mode, top=top, n_bins=n_bins, fractions=tuple(float(f) for f in fr),
-                 load=float(load), rise_time=float(rise), load_kind=kind,
-                 traction=tuple(vec), k_time=sched.k_time, t_sim=sched.t_sim, constants=const,
-                 constants_source=source)
+                raise _err(
+                    case,
+                    f"[mech.load[{i}]]",
+                    "mode 2 has zero traction on the top; remove the load or set its value to 0",
+                )
+    return Setup(
+        mode=mode,
+        top=top,
+        n_bins=n_bins,
+        fractions=tuple(float(f) for f in fr),
+        load=float(load),
+        rise_time=float(rise),
+        load_kind=kind,
+        traction=tuple(vec),
+        k_time=sched.k_time,
+        t_sim=sched.t_sim,
+        constants=const,
+        constants_source=source,
+    )
 
 
 def read_setup(case: Case | CaseConfig) -> Setup:
@@ -234,8 +286,9 @@ def column(case: CaseConfig, out_dir: Path, top: str, mesh=None) -> Column:
     if mesh is None:
         mesh = measured.run_mesh(case, out_dir)
     if top not in mesh.face_sets:
-        raise _err(case, "[post] top", f"no face set {top!r} in the mesh; it has "
-                   f"{sorted(mesh.face_sets)}")
+        raise _err(
+            case, "[post] top", f"no face set {top!r} in the mesh; it has {sorted(mesh.face_sets)}"
+        )
     bf = mesh.boundary_faces
     faces = mesh.face_sets[top]
     n = (bf.normal[faces] * bf.area[faces, None]).sum(axis=0)
@@ -253,8 +306,10 @@ def _frames(times: np.ndarray, wanted: np.ndarray, t_sim: float, what: str) -> n
     for t in wanted:
         k = int(np.argmin(np.abs(times - t)))
         if abs(times[k] - t) > 1e-9 * t_sim:
-            raise ValueError(f"{what} has no frame at t = {t:g} s (mech time); frames at "
-                             f"{np.round(times, 9).tolist()}")
+            raise ValueError(
+                f"{what} has no frame at t = {t:g} s (mech time); frames at "
+                f"{np.round(times, 9).tolist()}"
+            )
         idx.append(k)
     return np.array(idx)
 
@@ -294,12 +349,20 @@ class Reference:
 
     def as_dict(self) -> dict:
         c = self.constants
-        return {"E": c.E, "nu": c.nu, "b": c.b, "M_b": c.M_b, "mobility": c.mobility,
-                "H": c.oedometric_modulus, "H_u": c.undrained_oedometric_modulus,
-                "consolidation_coefficient": c.consolidation_coefficient,
-                "loading_efficiency": c.loading_efficiency * self.p_scale,
-                "p_scale": self.p_scale, "u_scale": self.u_scale,
-                **({"measured": self.source} if self.source else {})}
+        return {
+            "E": c.E,
+            "nu": c.nu,
+            "b": c.b,
+            "M_b": c.M_b,
+            "mobility": c.mobility,
+            "H": c.oedometric_modulus,
+            "H_u": c.undrained_oedometric_modulus,
+            "consolidation_coefficient": c.consolidation_coefficient,
+            "loading_efficiency": c.loading_efficiency * self.p_scale,
+            "p_scale": self.p_scale,
+            "u_scale": self.u_scale,
+            **({"measured": self.source} if self.source else {}),
+        }
 
 
 def measured_reference(s: Setup, H: float, b_m: float) -> Reference:
@@ -307,15 +370,16 @@ def measured_reference(s: Setup, H: float, b_m: float) -> Reference:
     coefficient ``b_m``, the storage keeping the case's b (:class:`Reference`)."""
     a = s.constants
     b_f = a.b
-    nu = a.nu                      # the 1-D solution depends on H alone, not on nu
+    nu = a.nu  # the 1-D solution depends on H alone, not on nu
     E = H * (1.0 + nu) * (1.0 - 2.0 * nu) / (1.0 - nu)
     if b_f > 0.0 and b_m > 0.0:
         b, r = float(np.sqrt(b_m * b_f)), float(np.sqrt(b_f / b_m))
     else:
         b, r = 0.0, 1.0
     c = PoroelasticConstants(E=E, nu=nu, b=b, M_b=a.M_b, mobility=a.mobility)
-    return Reference("measured", c, p_scale=r if s.mode == 1 else 1.0,
-                     u_scale=1.0 / r if s.mode == 2 else 1.0)
+    return Reference(
+        "measured", c, p_scale=r if s.mode == 1 else 1.0, u_scale=1.0 / r if s.mode == 2 else 1.0
+    )
 
 
 def references(case: CaseConfig, s: Setup, out_dir: Path, mesh, col: Column) -> dict:
@@ -323,11 +387,12 @@ def references(case: CaseConfig, s: Setup, out_dir: Path, mesh, col: Column) -> 
     H and b_m from the virtual tests with the case's supports on the run's mesh
     (:func:`coupler_cli.post.measured.column`, cached in ``out_dir``)."""
     mat = case.mech.material
-    m = measured.column(out_dir, mesh, case.mech.bcs, s.top, col, mat.E0, mat.alpha,
-                        s.constants.b)
+    m = measured.column(out_dir, mesh, case.mech.bcs, s.top, col, mat.E0, mat.alpha, s.constants.b)
     ref = measured_reference(s, m["H"], m["b_m"])
-    return {"affine": Reference("affine", s.constants),
-            "measured": Reference(ref.name, ref.constants, ref.p_scale, ref.u_scale, m)}
+    return {
+        "affine": Reference("affine", s.constants),
+        "measured": Reference(ref.name, ref.constants, ref.p_scale, ref.u_scale, m),
+    }
 
 
 def _rms(a: np.ndarray, b: np.ndarray) -> float:
@@ -371,36 +436,66 @@ def evaluate(case: Case | CaseConfig, out_dir: Path) -> dict:
             centers, pb, _ = bin_profile(z_p, np.stack([p, pa], axis=1), edges)
             _, ub, _ = bin_profile(z_u, np.stack([u, ua], axis=1), edges)
             u_top_ana = float(ref.displacement(0.0, t, **kw))
-            per_time[name].append({
-                "fraction": s.fractions[j], "time_mech_s": float(wanted[j]), "time_s": float(t),
-                "pressure_rel_l2": _rms(pb[:, 0], pb[:, 1]) / abs(ref.norm(s.mode, load)),
-                "displacement_rel_l2": _rms(ub[:, 0], ub[:, 1]) / abs(u_top_ana),
-                "settlement_m": u_top, "settlement_analytical_m": u_top_ana,
-                "settlement_rel_err": abs(u_top - u_top_ana) / abs(u_top_ana),
-            })
+            per_time[name].append(
+                {
+                    "fraction": s.fractions[j],
+                    "time_mech_s": float(wanted[j]),
+                    "time_s": float(t),
+                    "pressure_rel_l2": _rms(pb[:, 0], pb[:, 1]) / abs(ref.norm(s.mode, load)),
+                    "displacement_rel_l2": _rms(ub[:, 0], ub[:, 1]) / abs(u_top_ana),
+                    "settlement_m": u_top,
+                    "settlement_analytical_m": u_top_ana,
+                    "settlement_rel_err": abs(u_top - u_top_ana) / abs(u_top_ana),
+                }
+            )
             if name != primary:
                 continue
             prof["depth"] = centers
-            for key, v in (("p_sim", pb[:, 0]), ("p_ana", pb[:, 1]), ("u_sim", ub[:, 0]),
-                           ("u_ana", ub[:, 1])):
+            for key, v in (
+                ("p_sim", pb[:, 0]),
+                ("p_ana", pb[:, 1]),
+                ("u_sim", ub[:, 0]),
+                ("u_ana", ub[:, 1]),
+            ):
                 prof[key].append(v)
             for zc, pv, uv in zip(centers, pb[:, 0], ub[:, 0], strict=True):
                 rows.append((t, zc, pv, uv))
     ref = refs[primary]
     errors = {
-        "benchmark": "terzaghi", "mode": s.mode, "load_Pa": load,
-        "pressure_norm_Pa": ref.norm(s.mode, load), "rise_time_s": s.rise_time, "L_m": col.L,
-        "n_bins": s.n_bins, "k_time": s.k_time, "t_sim_mech_s": s.t_sim,
+        "benchmark": "terzaghi",
+        "mode": s.mode,
+        "load_Pa": load,
+        "pressure_norm_Pa": ref.norm(s.mode, load),
+        "rise_time_s": s.rise_time,
+        "L_m": col.L,
+        "n_bins": s.n_bins,
+        "k_time": s.k_time,
+        "t_sim_mech_s": s.t_sim,
         "reference": "ramp" if s.rise_time > 0 else "step",
-        "constants_used": primary, "constants": ref.as_dict(),
+        "constants_used": primary,
+        "constants": ref.as_dict(),
         "counts": _counts(out_dir),
         "times": per_time[primary],
-        "references": {name: {"constants": r.as_dict(), "pressure_norm_Pa": r.norm(s.mode, load),
-                              "times": per_time[name]} for name, r in refs.items()},
+        "references": {
+            name: {
+                "constants": r.as_dict(),
+                "pressure_norm_Pa": r.norm(s.mode, load),
+                "times": per_time[name],
+            }
+            for name, r in refs.items()
+        },
     }
     prof = {k: (np.array(v) if k != "depth" else v) for k, v in prof.items()}
-    return {"setup": s, "errors": errors, "rows": rows, "profiles": prof, "t_phys": t_phys,
-            "column": col, "load": load, "reference": ref}
+    return {
+        "setup": s,
+        "errors": errors,
+        "rows": rows,
+        "profiles": prof,
+        "t_phys": t_phys,
+        "column": col,
+        "load": load,
+        "reference": ref,
+    }
 
 
 def _counts(out_dir: Path) -> dict:
@@ -438,9 +533,8 @@ def _analytical_curves(ev: dict, n: int = 101):
 
 def _title(s: Setup) -> str:
     what = "traction $t^*$" if s.mode == 1 else "fluid pressure $p^*$"
-    ref = (f"ramp $t_r$ = {s.rise_time / s.k_time:g} s mech" if s.rise_time > 0 else "step")
-    return (f"Terzaghi mode {s.mode} ({what}), reference: {ref}, "
-            f"{s.constants_source} constants")
+    ref = f"ramp $t_r$ = {s.rise_time / s.k_time:g} s mech" if s.rise_time > 0 else "step"
+    return f"Terzaghi mode {s.mode} ({what}), reference: {ref}, {s.constants_source} constants"
 
 
 def plot_profiles(path: Path, ev: dict, spread: tuple | None = None, label: str = "") -> Path:
@@ -470,10 +564,26 @@ def plot_profiles(path: Path, ev: dict, spread: tuple | None = None, label: str 
         else:
             pl, ph, ul, uh = (a[j] for a in spread)
             pm, um = prof["p_sim"][j], prof["u_sim"][j]
-            ax[0].errorbar(chi, pm / norm, yerr=[(pm - pl) / norm, (ph - pm) / norm], fmt="o",
-                           color=colors[j], ms=4, capsize=2, label=name)
-            ax[1].errorbar(chi, um * 1e6, yerr=[(um - ul) * 1e6, (uh - um) * 1e6], fmt="o",
-                           color=colors[j], ms=4, capsize=2, label=name)
+            ax[0].errorbar(
+                chi,
+                pm / norm,
+                yerr=[(pm - pl) / norm, (ph - pm) / norm],
+                fmt="o",
+                color=colors[j],
+                ms=4,
+                capsize=2,
+                label=name,
+            )
+            ax[1].errorbar(
+                chi,
+                um * 1e6,
+                yerr=[(um - ul) * 1e6, (uh - um) * 1e6],
+                fmt="o",
+                color=colors[j],
+                ms=4,
+                capsize=2,
+                label=name,
+            )
     ax[0].set_xlabel(r"$\chi = z/L$ (depth below the loaded top)")
     ax[0].set_ylabel(r"$p/p_0$" if s.mode == 1 else r"$p/p^*$")
     ax[1].set_xlabel(r"$\chi = z/L$")
@@ -544,8 +654,12 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
         mean_prof = dict(ev0["profiles"])
         mean_prof["p_sim"] = stack["p_sim"].mean(axis=0)
         mean_prof["u_sim"] = stack["u_sim"].mean(axis=0)
-        spread = (stack["p_sim"].min(axis=0), stack["p_sim"].max(axis=0),
-                  stack["u_sim"].min(axis=0), stack["u_sim"].max(axis=0))
+        spread = (
+            stack["p_sim"].min(axis=0),
+            stack["p_sim"].max(axis=0),
+            stack["u_sim"].min(axis=0),
+            stack["u_sim"].max(axis=0),
+        )
         primary = ev0["setup"].constants_source
         table = _seed_stats(evs, primary)
         norm = np.mean([abs(e["errors"]["pressure_norm_Pa"]) for e in evs])
@@ -556,16 +670,23 @@ def run_sweep(case: Case | CaseConfig, out_dir: Path, results: list[dict]) -> li
         name = f"group{gi + 1}" if len(groups) > 1 else "all"
         summary[key or name] = {
             "seeds": [r["values"].get("mesh.seed") for r in members],
-            "dirs": [r["dir"] for r in members], "mode": ev0["setup"].mode,
-            "counts": [e["errors"]["counts"] for e in evs], "constants_used": primary,
+            "dirs": [r["dir"] for r in members],
+            "mode": ev0["setup"].mode,
+            "counts": [e["errors"]["counts"] for e in evs],
+            "constants_used": primary,
             "times": table,
             "references": {ref: _seed_stats(evs, ref) for ref in ev0["errors"]["references"]},
         }
-        fig = out_dir / f"terzaghi_mean_mode{ev0['setup'].mode}"\
-                        f"{'' if len(groups) == 1 else '_' + name}.png"
+        fig = (
+            out_dir / f"terzaghi_mean_mode{ev0['setup'].mode}"
+            f"{'' if len(groups) == 1 else '_' + name}.png"
+        )
         mean_ev = {**ev0, "profiles": mean_prof}
-        label = (f"mean of {len(evs)} mesostructures (bars: min-max)" if len(evs) > 1
-                 else "one mesostructure")
+        label = (
+            f"mean of {len(evs)} mesostructures (bars: min-max)"
+            if len(evs) > 1
+            else "one mesostructure"
+        )
         made.append(plot_profiles(fig, mean_ev, spread if len(evs) > 1 else None, label))
     path = out_dir / "errors_mean.json"
     path.write_text(json.dumps(summary, indent=2) + "\n")
@@ -578,5 +699,15 @@ def load_profiles(out_dir: Path) -> dict[str, np.ndarray]:
     return read_profiles(Path(out_dir) / PROFILES)
 
 
-__all__ = ["DEFAULT_FRACTIONS", "Setup", "read_setup", "validate", "column", "evaluate", "run",
-           "run_sweep", "plot_profiles", "load_profiles"]
+__all__ = [
+    "DEFAULT_FRACTIONS",
+    "Setup",
+    "read_setup",
+    "validate",
+    "column",
+    "evaluate",
+    "run",
+    "run_sweep",
+    "plot_profiles",
+    "load_profiles",
+]

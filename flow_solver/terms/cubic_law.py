@@ -38,8 +38,7 @@ def side_conductance(facet_length_1, facet_length_2, facet_length_3, open_1, ope
 
     Openings must already be the positive parts (see ``crack_storage.positive_opening``).
     """
-    return (facet_length_1 * open_1 ** 3 + facet_length_2 * open_2 ** 3
-            + facet_length_3 * open_3 ** 3)
+    return facet_length_1 * open_1**3 + facet_length_2 * open_2**3 + facet_length_3 * open_3**3
 
 
 @njit(**NJIT)

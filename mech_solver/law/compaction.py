@@ -66,7 +66,9 @@ _TINY = 1.0e-300
 def hardening_modulus(eD, eV, p):
     """H_c(r_DV) [Pa] from the deviatoric e_D and volumetric e_V = dV / (3 V0) strains [-]."""
     r_dv = abs(eD) / max(p[P_EPS_V0] + max(-eV, 0.0), _TINY)
-    return p[P_H_C1] + (p[P_H_C0] - p[P_H_C1]) / (1.0 + p[P_KAPPA_C2] * max(r_dv - p[P_KAPPA_C1], 0.0))
+    return p[P_H_C1] + (p[P_H_C0] - p[P_H_C1]) / (
+        1.0 + p[P_KAPPA_C2] * max(r_dv - p[P_KAPPA_C1], 0.0)
+    )
 
 
 @law_jit

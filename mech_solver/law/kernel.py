@@ -150,14 +150,16 @@ def facet_law(eN, eM, eL, eV, ell, p, hist, k):
         eps = math.sqrt(eN * eN + alpha * eT2)
         eps_o = math.sqrt(eN_o * eN_o + alpha * (eM_o * eM_o + eL_o * eL_o))
         sig_o = math.sqrt(tN_o * tN_o + (tM_o * tM_o + tL_o * tL_o) * p[P_INV_ALPHA])
-        tN, tM, tL, _ = fracture_tractions(eN, eM, eL, eT2, eps, sig_o + E0 * (eps - eps_o),
-                                           math.sqrt(eps_max2), ell, p)
+        tN, tM, tL, _ = fracture_tractions(
+            eN, eM, eL, eT2, eps, sig_o + E0 * (eps - eps_o), math.sqrt(eps_max2), ell, p
+        )
     else:
         # C2011's e_V is one third of the tet's volume change (see compaction)
         tN = compression_normal(eN, eN_o, tN_o, eV * _ONE_THIRD, p)
         tM, tL = friction_shear(eM, eL, eM_o, eL_o, tM_o, tL_o, tN, eps_max2, p)
-    hist[k, H_WORK] += 0.5 * ((tN + tN_o) * (eN - eN_o) + (tM + tM_o) * (eM - eM_o)
-                              + (tL + tL_o) * (eL - eL_o))
+    hist[k, H_WORK] += 0.5 * (
+        (tN + tN_o) * (eN - eN_o) + (tM + tM_o) * (eM - eM_o) + (tL + tL_o) * (eL - eL_o)
+    )
     hist[k, H_EN] = eN
     hist[k, H_EM] = eM
     hist[k, H_EL] = eL
@@ -181,8 +183,11 @@ def facet_update(eN, eM, eL, eV, ell, p, h, out):
     out : float64[>= 6]
         Written with t_N, t_M, t_L [Pa] and delta_N, delta_M, delta_L [m].
     """
-    _store(out.reshape((1, out.shape[0])), 0,
-           facet_law(eN, eM, eL, eV, ell, p, h.reshape((1, h.shape[0])), 0))
+    _store(
+        out.reshape((1, out.shape[0])),
+        0,
+        facet_law(eN, eM, eL, eV, ell, p, h.reshape((1, h.shape[0])), 0),
+    )
 
 
 @law_jit_inline
@@ -200,8 +205,9 @@ def _store(out, i, r):
 def _update_facets(strain, eV, ell, p, hist, out):
     n = strain.shape[0]
     for i in prange(n):
-        _store(out, i, facet_law(strain[i, 0], strain[i, 1], strain[i, 2], eV[i], ell[i], p,
-                                 hist, i))
+        _store(
+            out, i, facet_law(strain[i, 0], strain[i, 1], strain[i, 2], eV[i], ell[i], p, hist, i)
+        )
 
 
 def init_history(n_facets: int, params=None) -> np.ndarray:
@@ -250,8 +256,7 @@ def update_facets(strain, eV, ell, p, hist, out=None) -> np.ndarray:
     p = np.ascontiguousarray(p, dtype=np.float64)
     if p.shape != (N_PARAMS,):
         raise ValueError(f"p must have shape ({N_PARAMS},), got {p.shape}")
-    if (hist.shape != (n, N_HISTORY) or hist.dtype != np.float64
-            or not hist.flags.c_contiguous):
+    if hist.shape != (n, N_HISTORY) or hist.dtype != np.float64 or not hist.flags.c_contiguous:
         raise ValueError(f"hist must be C-contiguous float64 ({n}, {N_HISTORY}), got {hist.shape}")
     if out is None:
         out = np.empty((n, N_OUT), dtype=np.float64)

@@ -176,8 +176,18 @@ class MaterialParams:
         for name in positive:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"MaterialParams.{name} must be > 0, got {getattr(self, name)!r}")
-        nonneg = ["H_c0", "H_c1", "kappa_c1", "kappa_c2", "kappa_c3", "mu_0", "mu_inf", "r_s", "k_t",
-                  "beta"]
+        nonneg = [
+            "H_c0",
+            "H_c1",
+            "kappa_c1",
+            "kappa_c2",
+            "kappa_c3",
+            "mu_0",
+            "mu_inf",
+            "r_s",
+            "k_t",
+            "beta",
+        ]
         for name in nonneg:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"MaterialParams.{name} must be >= 0, got {getattr(self, name)!r}")
@@ -219,7 +229,9 @@ class MaterialParams:
             l_t=frac("l_t", d.l_t, min_exclusive=0.0, typical=(1.0e-5, 1.0e2), unit="m"),
             r_st=frac("r_st", d.r_st, min_exclusive=0.0, max=1.0e3),
             n_t=opt("n_t", d.n_t, min_exclusive=0.0, max=100.0),
-            sigma_c0=opt("sigma_c0", d.sigma_c0, min_exclusive=0.0, typical=(1.0e4, 1.0e11), **kw_pa),
+            sigma_c0=opt(
+                "sigma_c0", d.sigma_c0, min_exclusive=0.0, typical=(1.0e4, 1.0e11), **kw_pa
+            ),
             H_c0=opt("H_c0", d.H_c0, min=0.0, max=100.0),
             H_c1=opt("H_c1", d.H_c1, min=0.0, max=100.0),
             kappa_c0=opt("kappa_c0", d.kappa_c0, min_exclusive=0.0, max=1.0e4),
@@ -228,7 +240,9 @@ class MaterialParams:
             kappa_c3=opt("kappa_c3", d.kappa_c3, min=0.0, max=1.0e4),
             mu_0=opt("mu_0", d.mu_0, min=0.0, max=100.0),
             mu_inf=opt("mu_inf", d.mu_inf, min=0.0, max=100.0),
-            sigma_N0=opt("sigma_N0", d.sigma_N0, min_exclusive=0.0, typical=(1.0e4, 1.0e12), **kw_pa),
+            sigma_N0=opt(
+                "sigma_N0", d.sigma_N0, min_exclusive=0.0, typical=(1.0e4, 1.0e12), **kw_pa
+            ),
             r_s=opt("r_s", d.r_s, min=0.0, max=100.0),
             k_t=opt("k_t", d.k_t, min=0.0, max=1.0),
             k_d=opt("k_d", d.k_d, min_exclusive=0.0, max=1.0e3),

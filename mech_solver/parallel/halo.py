@@ -38,8 +38,8 @@ TAG_GHOST = 11
 def ghost_pairs(parts: np.ndarray, tet_nodes: np.ndarray) -> np.ndarray:
     """Unique (particle, rank) pairs: ``particle`` is a ghost of ``rank``, sorted."""
     tn = np.asarray(tet_nodes, dtype=np.int64)
-    tp = parts[tn]                                            # owner of each node
-    node = np.repeat(tn, 4, axis=1).reshape(-1)               # node a with every owner b
+    tp = parts[tn]  # owner of each node
+    node = np.repeat(tn, 4, axis=1).reshape(-1)  # node a with every owner b
     rank = np.tile(tp, (1, 4)).reshape(-1)
     keep = parts[node] != rank
     n_parts = int(parts.max()) + 1
@@ -53,18 +53,18 @@ class LocalLayout:
 
     rank: int
     n_parts: int
-    owned_g: np.ndarray          # (n_own,) global particle ids
-    ghost_g: np.ndarray          # (n_ghost,)
-    tets_g: np.ndarray           # (n_tets_local,) interior then boundary
-    n_interior: int              # local tets [0, n_interior) need no ghost data
-    facets_g: np.ndarray         # (12 n_tets_local,)
-    tet_nodes: np.ndarray        # (n_tets_local, 4) local particle ids
+    owned_g: np.ndarray  # (n_own,) global particle ids
+    ghost_g: np.ndarray  # (n_ghost,)
+    tets_g: np.ndarray  # (n_tets_local,) interior then boundary
+    n_interior: int  # local tets [0, n_interior) need no ghost data
+    facets_g: np.ndarray  # (12 n_tets_local,)
+    tet_nodes: np.ndarray  # (n_tets_local, 4) local particle ids
     facet_particles: np.ndarray  # (12 n_tets_local, 2) local particle ids
-    tet_owned: np.ndarray        # (n_tets_local,) bool: this rank keeps the record
-    csr_ptr: np.ndarray          # (n_own + 1,) int64
-    csr_entries: np.ndarray      # 2 k_local + side, ascending global facet per particle
-    send: dict                   # rank q -> local owned ids whose kinematics q needs
-    recv: dict                   # rank q -> local ghost ids (n_own + i) owned by q
+    tet_owned: np.ndarray  # (n_tets_local,) bool: this rank keeps the record
+    csr_ptr: np.ndarray  # (n_own + 1,) int64
+    csr_entries: np.ndarray  # 2 k_local + side, ascending global facet per particle
+    send: dict  # rank q -> local owned ids whose kinematics q needs
+    recv: dict  # rank q -> local ghost ids (n_own + i) owned by q
 
     @property
     def n_own(self) -> int:
@@ -75,8 +75,14 @@ class LocalLayout:
         return int(self.owned_g.size + self.ghost_g.size)
 
     @classmethod
-    def build(cls, parts: np.ndarray, tet_nodes: np.ndarray, facet_particles: np.ndarray,
-              rank: int, pairs: np.ndarray | None = None) -> LocalLayout:
+    def build(
+        cls,
+        parts: np.ndarray,
+        tet_nodes: np.ndarray,
+        facet_particles: np.ndarray,
+        rank: int,
+        pairs: np.ndarray | None = None,
+    ) -> LocalLayout:
         parts = np.asarray(parts)
         tn = np.asarray(tet_nodes, dtype=np.int64)
         n_parts = int(parts.max()) + 1
@@ -119,13 +125,22 @@ class LocalLayout:
             s_ids = pairs[(pairs[:, 1] == q) & (parts[pairs[:, 0]] == rank), 0]
             if s_ids.size:
                 send[q] = np.ascontiguousarray(g2l[s_ids])
-        return cls(rank=rank, n_parts=n_parts, owned_g=owned_g, ghost_g=ghost_g, tets_g=tets_g,
-                   n_interior=int(t_int.size), facets_g=facets_g,
-                   tet_nodes=np.ascontiguousarray(tnl),
-                   facet_particles=np.ascontiguousarray(fpl.astype(np.int64)),
-                   tet_owned=parts[tn[tets_g, 0]] == rank, csr_ptr=ptr,
-                   csr_entries=np.ascontiguousarray(val_l[order].astype(np.int64)),
-                   send=send, recv=recv)
+        return cls(
+            rank=rank,
+            n_parts=n_parts,
+            owned_g=owned_g,
+            ghost_g=ghost_g,
+            tets_g=tets_g,
+            n_interior=int(t_int.size),
+            facets_g=facets_g,
+            tet_nodes=np.ascontiguousarray(tnl),
+            facet_particles=np.ascontiguousarray(fpl.astype(np.int64)),
+            tet_owned=parts[tn[tets_g, 0]] == rank,
+            csr_ptr=ptr,
+            csr_entries=np.ascontiguousarray(val_l[order].astype(np.int64)),
+            send=send,
+            recv=recv,
+        )
 
 
 class Halo:

@@ -50,7 +50,7 @@ def particle_graph(tet_nodes: np.ndarray, n_particles: int):
     lo, hi = uniq // n_particles, uniq % n_particles
     src = np.concatenate([lo, hi])
     dst = np.concatenate([hi, lo])
-    w = np.concatenate([count, count]) * 2          # 2 facets per tet on each of its edges
+    w = np.concatenate([count, count]) * 2  # 2 facets per tet on each of its edges
     order = np.lexsort((dst, src))
     src, dst, w = src[order], dst[order], w[order]
     xadj = np.zeros(n_particles + 1, dtype=np.int64)
@@ -59,8 +59,9 @@ def particle_graph(tet_nodes: np.ndarray, n_particles: int):
     return xadj, dst.astype(np.int64), w.astype(np.int64), vweights
 
 
-def partition_particles(coords: np.ndarray, tet_nodes: np.ndarray, n_parts: int,
-                        method: str = "metis", seed: int = 0) -> np.ndarray:
+def partition_particles(
+    coords: np.ndarray, tet_nodes: np.ndarray, n_parts: int, method: str = "metis", seed: int = 0
+) -> np.ndarray:
     """The rank owning each particle, (n_particles,) int32 in 0..n_parts-1.
 
     ``method`` "metis" (pymetis, the particle graph above) or "rcb"
@@ -83,18 +84,21 @@ def partition_particles(coords: np.ndarray, tet_nodes: np.ndarray, n_parts: int,
     try:
         import pymetis
     except ImportError as exc:  # pragma: no cover - the mpi extra installs it
-        raise ImportError("partition method 'metis' needs pymetis: pip install 'mldpm[mpi]' "
-                          "or use method='rcb'") from exc
+        raise ImportError(
+            "partition method 'metis' needs pymetis: pip install 'mldpm[mpi]' or use method='rcb'"
+        ) from exc
     opts = pymetis.Options(seed=seed)
-    if hasattr(pymetis, "CSRAdjacency"):                  # pymetis >= 2025.2
+    if hasattr(pymetis, "CSRAdjacency"):  # pymetis >= 2025.2
         graph = {"adjacency": pymetis.CSRAdjacency(xadj, adjncy)}
     else:
         graph = {"xadj": xadj, "adjncy": adjncy}
     _, parts = pymetis.part_graph(n_parts, **graph, vweights=vw, eweights=ew, options=opts)
     parts = np.asarray(parts, dtype=np.int32)
     if np.unique(parts).size != n_parts:
-        raise RuntimeError(f"METIS left a rank empty ({np.unique(parts).size} of {n_parts} "
-                           f"parts used): use fewer ranks for this mesh")
+        raise RuntimeError(
+            f"METIS left a rank empty ({np.unique(parts).size} of {n_parts} "
+            f"parts used): use fewer ranks for this mesh"
+        )
     return parts
 
 
@@ -120,19 +124,22 @@ def _rcb(coords: np.ndarray, weights: np.ndarray, n_parts: int) -> np.ndarray:
     return parts
 
 
-def partition_quality(parts: np.ndarray, tet_nodes: np.ndarray, facet_particles: np.ndarray
-                      ) -> dict:
+def partition_quality(
+    parts: np.ndarray, tet_nodes: np.ndarray, facet_particles: np.ndarray
+) -> dict:
     """Edge cut, imbalance, redundant tets and ghosts of a partition (see the module doc)."""
     n_parts = int(parts.max()) + 1
-    tp = parts[np.asarray(tet_nodes)]                       # (n_tets, 4) owner of each node
+    tp = parts[np.asarray(tet_nodes)]  # (n_tets, 4) owner of each node
     cut = int(np.count_nonzero(parts[facet_particles[:, 0]] != parts[facet_particles[:, 1]]))
     computes = np.zeros((tp.shape[0], n_parts), dtype=bool)
     for r in range(n_parts):
         computes[:, r] = (tp == r).any(axis=1)
     work = computes.sum(axis=0)
-    owned_w = np.bincount(parts, weights=np.bincount(np.asarray(tet_nodes).reshape(-1),
-                                                     minlength=parts.size),
-                          minlength=n_parts)
+    owned_w = np.bincount(
+        parts,
+        weights=np.bincount(np.asarray(tet_nodes).reshape(-1), minlength=parts.size),
+        minlength=n_parts,
+    )
     ghosts, neighbours = [], []
     for r in range(n_parts):
         nodes = np.unique(np.asarray(tet_nodes)[computes[:, r]])

@@ -52,9 +52,11 @@ def check_available(n_ranks: int, partition: str, where: str) -> None:
     need = ["mpi4py"] + (["pymetis"] if partition == "metis" else [])
     missing = [m for m in need if importlib.util.find_spec(m) is None]
     if missing:
-        raise CaseError(f"{where} = {n_ranks}: the distributed mechanics needs "
-                        f"{', '.join(missing)}, not installed here; install the mpi extra "
-                        "(pip install 'mldpm[mpi]') or run with one rank")
+        raise CaseError(
+            f"{where} = {n_ranks}: the distributed mechanics needs "
+            f"{', '.join(missing)}, not installed here; install the mpi extra "
+            "(pip install 'mldpm[mpi]') or run with one rank"
+        )
 
 
 register_section("parallel", _read_section, "docs/case-coupling.md")

@@ -90,14 +90,28 @@ class DistributedMechSolver(MechSolver):
     any, is used on rank 0 only.
     """
 
-    def __init__(self, case, mesh, out_dir=None, schedule=None, progress=None, comm=None,
-                 method: str = "metis", parts: np.ndarray | None = None):
+    def __init__(
+        self,
+        case,
+        mesh,
+        out_dir=None,
+        schedule=None,
+        progress=None,
+        comm=None,
+        method: str = "metis",
+        parts: np.ndarray | None = None,
+    ):
         comm = _world() if comm is None else comm
         self.comm = comm
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
-        self._has_output = out_dir is not None      # the same on every rank: collective
-        super().__init__(case, mesh, out_dir if self.rank == 0 else None, schedule,
-                         progress if self.rank == 0 else None)
+        self._has_output = out_dir is not None  # the same on every rank: collective
+        super().__init__(
+            case,
+            mesh,
+            out_dir if self.rank == 0 else None,
+            schedule,
+            progress if self.rank == 0 else None,
+        )
         self._out_dir_root = self.out_dir
         tn, fp = mesh.tets.nodes, mesh.facets.particles
         w0 = time.perf_counter()
@@ -105,8 +119,10 @@ class DistributedMechSolver(MechSolver):
             parts = partition_particles(mesh.particles.coords, tn, self.size, method)
         parts = np.asarray(parts, dtype=np.int32)
         if parts.shape != (mesh.particles.n,) or parts.max() >= self.size or parts.min() < 0:
-            raise ValueError(f"partition must give each of {mesh.particles.n} particles a rank "
-                             f"in 0..{self.size - 1}")
+            raise ValueError(
+                f"partition must give each of {mesh.particles.n} particles a rank "
+                f"in 0..{self.size - 1}"
+            )
         self.parts = parts
         self.partition_seconds = time.perf_counter() - w0
         self.layout = L = LocalLayout.build(parts, tn, fp, self.rank, ghost_pairs(parts, tn))
@@ -175,28 +191,71 @@ class DistributedMechSolver(MechSolver):
         if self.scatter != "csr":
             k = 12 * ni
             r3, r1 = self._no_rec
-            _facet_forces_chunks(u, self.coords, self.facet_local[:k], self.geom[:k],
-                                 L.tet_nodes[:ni], self.tet_grad[:ni], self.params,
-                                 self.hist[:k], self._acc2[0:1], False, r3, r3, r3, r1)
+            _facet_forces_chunks(
+                u,
+                self.coords,
+                self.facet_local[:k],
+                self.geom[:k],
+                L.tet_nodes[:ni],
+                self.tet_grad[:ni],
+                self.params,
+                self.hist[:k],
+                self._acc2[0:1],
+                False,
+                r3,
+                r3,
+                r3,
+                r1,
+            )
             self.halo.finish(u)
-            _facet_forces_chunks(u, self.coords, self.facet_local[k:], self.geom[k:],
-                                 L.tet_nodes[ni:], self.tet_grad[ni:], self.params,
-                                 self.hist[k:], self._acc2[1:2], False, r3, r3, r3, r1)
+            _facet_forces_chunks(
+                u,
+                self.coords,
+                self.facet_local[k:],
+                self.geom[k:],
+                L.tet_nodes[ni:],
+                self.tet_grad[ni:],
+                self.params,
+                self.hist[k:],
+                self._acc2[1:2],
+                False,
+                r3,
+                r3,
+                r3,
+                r1,
+            )
             return
         if ni:
-            _facet_forces_store(u, self.coords, L.facet_particles[:12 * ni], self.geom[:12 * ni],
-                                L.tet_nodes[:ni], self.tet_grad[:ni], self.params,
-                                self.hist[:12 * ni], self.force[:12 * ni])
+            _facet_forces_store(
+                u,
+                self.coords,
+                L.facet_particles[: 12 * ni],
+                self.geom[: 12 * ni],
+                L.tet_nodes[:ni],
+                self.tet_grad[:ni],
+                self.params,
+                self.hist[: 12 * ni],
+                self.force[: 12 * ni],
+            )
         self.halo.finish(u)
         if ni < L.tets_g.size:
             k = 12 * ni
-            _facet_forces_store(u, self.coords, L.facet_particles[k:], self.geom[k:],
-                                L.tet_nodes[ni:], self.tet_grad[ni:], self.params,
-                                self.hist[k:], self.force[k:])
+            _facet_forces_store(
+                u,
+                self.coords,
+                L.facet_particles[k:],
+                self.geom[k:],
+                L.tet_nodes[ni:],
+                self.tet_grad[ni:],
+                self.params,
+                self.hist[k:],
+                self.force[k:],
+            )
         _gather_csr(self.force, self.geom, self.coords, L.csr_ptr, L.csr_entries, self._acc1[0])
 
-    def run_steps(self, n: int, dt: float, record: bool = False,
-                  t_start: float | None = None) -> None:
+    def run_steps(
+        self, n: int, dt: float, record: bool = False, t_start: float | None = None
+    ) -> None:
         """``n`` steps of length ``dt`` (the sub-steps of the module doc, one Python loop
         iteration each); the energy terms are reduced once at the end."""
         st = self.state
@@ -208,10 +267,23 @@ class DistributedMechSolver(MechSolver):
             it._kick_drift(u, v, du, f, self.inv_mass, self.c, dt)
             it._impose_displacement(u, v, du, self.bc_dof, self.bc_of, g_u[k], dt)
             self._facet_forces()
-            a, b, c_, e = it._finish_step(self._slabs, w[k], self._basis, st.f_int, st.f_ext, f,
-                                          v, du, self.mass, self.inv_mass, self.c, dt)
-            wr, dke = it._impose_velocity_energy(v, f, self.mass, du, self.bc_dof, self.bc_of,
-                                                 g_v[k], dt, st.reaction)
+            a, b, c_, e = it._finish_step(
+                self._slabs,
+                w[k],
+                self._basis,
+                st.f_int,
+                st.f_ext,
+                f,
+                v,
+                du,
+                self.mass,
+                self.inv_mass,
+                self.c,
+                dt,
+            )
+            wr, dke = it._impose_velocity_energy(
+                v, f, self.mass, du, self.bc_dof, self.bc_of, g_v[k], dt, st.reaction
+            )
             wi += a
             we += b + wr
             wd += c_
@@ -241,8 +313,10 @@ class DistributedMechSolver(MechSolver):
             if math.isfinite(e.kinetic) and e.kinetic <= bound:
                 return
         super().check_stability()
-        raise InstabilityError(f"explicit integration unstable at t={self.state.t:g} s "
-                               f"(non-finite displacements on some rank)")
+        raise InstabilityError(
+            f"explicit integration unstable at t={self.state.t:g} s "
+            f"(non-finite displacements on some rank)"
+        )
 
     # ----------------------------------------------------------------- contract
     def initialize(self) -> dict:
@@ -251,14 +325,18 @@ class DistributedMechSolver(MechSolver):
         st = self.state
         it._combine(self.load_weights(0.0), self._basis, st.f_ext)
         self._facet_forces()
-        np.copyto(st.f_int, self._slabs[:, :self.layout.n_own].sum(axis=0))
+        np.copyto(st.f_int, self._slabs[:, : self.layout.n_own].sum(axis=0))
         it._sum_forces(st.f_int, st.f_ext, np.zeros_like(st.f), st.f)
         sch = self.schedule
         info = {
-            "role": self.role, "mesh_fingerprint": self.mesh.fingerprint,
-            "counts": {"particles": self.mesh.particles.n, "tets": self.mesh.tets.n,
-                       "facets": self.mesh.facets.n,
-                       "flow_elements": self.mesh.flow.n_elements},
+            "role": self.role,
+            "mesh_fingerprint": self.mesh.fingerprint,
+            "counts": {
+                "particles": self.mesh.particles.n,
+                "tets": self.mesh.tets.n,
+                "facets": self.mesh.facets.n,
+                "flow_elements": self.mesh.flow.n_elements,
+            },
             "k_time": sch.k_time if sch is not None else 1.0,
             "sync_times": sch.sync_times.tolist() if sch is not None else [],
             "scheme": sch.scheme if sch is not None else "jacobi",
@@ -270,17 +348,27 @@ class DistributedMechSolver(MechSolver):
             from ipc.version import git_commit, package_version
 
             attrs = {
-                "case_text": self.case.text, "case_path": self.case.path,
-                "mesh_fingerprint": self.mesh.fingerprint, "version": package_version(),
-                "git_commit": git_commit(), "dt": self.dt, "dt_stable": self.dt_stable,
-                "mass_scale": self.settings.time.mass_scale, "added_mass": self.added_mass,
-                "mass_damping": self.c, "material": repr(self.material.as_dict()),
+                "case_text": self.case.text,
+                "case_path": self.case.path,
+                "mesh_fingerprint": self.mesh.fingerprint,
+                "version": package_version(),
+                "git_commit": git_commit(),
+                "dt": self.dt,
+                "dt_stable": self.dt_stable,
+                "mass_scale": self.settings.time.mass_scale,
+                "added_mass": self.added_mass,
+                "mass_damping": self.c,
+                "material": repr(self.material.as_dict()),
                 "mpi_ranks": self.size,
             }
-            self.writer = MechWriter(self._out_dir_root, self.mesh, attrs,
-                                     [b.name for b in self.settings.bcs],
-                                     facets=self.settings.output.facets,
-                                     xdmf=self.settings.output.xdmf)
+            self.writer = MechWriter(
+                self._out_dir_root,
+                self.mesh,
+                attrs,
+                [b.name for b in self.settings.bcs],
+                facets=self.settings.output.facets,
+                xdmf=self.settings.output.xdmf,
+            )
         return info
 
     def _set_pressure(self, p: np.ndarray) -> None:
@@ -290,10 +378,15 @@ class DistributedMechSolver(MechSolver):
         self._pressure_unit = np.ascontiguousarray(p)
         self._pressure_history = History.constant()
         L = self.layout
-        _pressure_forces_chunks(self.coords, L.facet_particles, self.geom,
-                                np.ascontiguousarray(self._pressure_unit[L.tets_g]),
-                                float(self.material.b), self._acc_p)
-        self._basis[-1] = self._acc_p[0, :L.n_own]
+        _pressure_forces_chunks(
+            self.coords,
+            L.facet_particles,
+            self.geom,
+            np.ascontiguousarray(self._pressure_unit[L.tets_g]),
+            float(self.material.b),
+            self._acc_p,
+        )
+        self._basis[-1] = self._acc_p[0, : L.n_own]
 
     # ----------------------------------------------------------------- gathers
     def local_fields(self) -> dict:
@@ -305,19 +398,23 @@ class DistributedMechSolver(MechSolver):
         ell = g[:, 10]
         inv_E0 = 1.0 / self.material.E0
         inv_ET = 1.0 / (self.material.alpha * self.material.E0)
-        opening = np.stack([ell * (strain[:, 0] - traction[:, 0] * inv_E0),
-                            ell * (strain[:, 1] - traction[:, 1] * inv_ET),
-                            ell * (strain[:, 2] - traction[:, 2] * inv_ET)], axis=1)
+        opening = np.stack(
+            [
+                ell * (strain[:, 0] - traction[:, 0] * inv_E0),
+                ell * (strain[:, 1] - traction[:, 1] * inv_ET),
+                ell * (strain[:, 2] - traction[:, 2] * inv_ET),
+            ],
+            axis=1,
+        )
         L = self.layout
         tets = L.tet_owned
         tn = L.tet_nodes[tets]
         gr = self.tet_grad[tets]
         u = self._u_all
         ev = np.zeros(tn.shape[0])
-        for a in range(4):          # the arithmetic of facet_forces._tet_ev
+        for a in range(4):  # the arithmetic of facet_forces._tet_ev
             p = tn[:, a]
-            ev += (u[p, 0] * gr[:, 3 * a] + u[p, 1] * gr[:, 3 * a + 1]
-                   + u[p, 2] * gr[:, 3 * a + 2])
+            ev += u[p, 0] * gr[:, 3 * a] + u[p, 1] * gr[:, 3 * a + 1] + u[p, 2] * gr[:, 3 * a + 2]
         return {"strain": strain, "traction": traction, "opening": opening, "ev": ev}
 
     def gather_fields(self) -> dict | None:
@@ -326,14 +423,29 @@ class DistributedMechSolver(MechSolver):
         loc = self.local_fields()
         fac_g = L.facets_g[self._rec_facets]
         tet_g = L.tets_g[L.tet_owned]
-        parts = self.comm.gather((L.owned_g, self.state.u, fac_g, loc["strain"],
-                                  loc["traction"], loc["opening"], tet_g, loc["ev"]), root=0)
+        parts = self.comm.gather(
+            (
+                L.owned_g,
+                self.state.u,
+                fac_g,
+                loc["strain"],
+                loc["traction"],
+                loc["opening"],
+                tet_g,
+                loc["ev"],
+            ),
+            root=0,
+        )
         if self.rank != 0:
             return None
         m = self.mesh
-        out = {"u": np.empty((m.particles.n, 6)), "strain": np.empty((m.facets.n, 3)),
-               "traction": np.empty((m.facets.n, 3)), "opening": np.empty((m.facets.n, 3)),
-               "ev": np.empty(m.tets.n)}
+        out = {
+            "u": np.empty((m.particles.n, 6)),
+            "strain": np.empty((m.facets.n, 3)),
+            "traction": np.empty((m.facets.n, 3)),
+            "opening": np.empty((m.facets.n, 3)),
+            "ev": np.empty(m.tets.n),
+        }
         for pid, u, fid, s, t, o, tid, ev in parts:
             out["u"][pid] = u
             out["strain"][fid] = s
@@ -355,8 +467,9 @@ class DistributedMechSolver(MechSolver):
     def gather_history(self) -> np.ndarray | None:
         """(n_facets, N_HISTORY) facet histories on rank 0 (None elsewhere)."""
         L = self.layout
-        parts = self.comm.gather((L.facets_g[self._rec_facets], self.hist[self._rec_facets]),
-                                 root=0)
+        parts = self.comm.gather(
+            (L.facets_g[self._rec_facets], self.hist[self._rec_facets]), root=0
+        )
         if self.rank != 0:
             return None
         h = np.empty((self.mesh.facets.n, self.hist.shape[1]))
@@ -376,9 +489,11 @@ class DistributedMechSolver(MechSolver):
         g = self.gather_fields()
         if g is None:
             return None
-        return {"crack_opening_normal": np.ascontiguousarray(np.maximum(g["opening"][:, 0], 0.0)),
-                "volumetric_strain": g["ev"],
-                "pressure_applied": np.ascontiguousarray(self.current_pressure())}
+        return {
+            "crack_opening_normal": np.ascontiguousarray(np.maximum(g["opening"][:, 0], 0.0)),
+            "volumetric_strain": g["ev"],
+            "pressure_applied": np.ascontiguousarray(self.current_pressure()),
+        }
 
     def fields_in(self, fields: dict[str, np.ndarray]) -> None:
         """The serial fields_in; every rank must be given the pressures (in a coupled run
@@ -397,11 +512,22 @@ class DistributedMechSolver(MechSolver):
         reac = self.reactions()
         g = self.gather_fields()
         if self.rank == 0 and self.writer is not None:
-            dmg = damage_indicator(g["strain"], g["traction"], self.material.E0,
-                                   self.material.alpha)
-            self.writer.write_frame(self.state.t, self.state.step, g["u"], g["strain"],
-                                    g["traction"], g["opening"], dmg, g["ev"],
-                                    self.current_pressure(), reac, self.state.energies.as_dict())
+            dmg = damage_indicator(
+                g["strain"], g["traction"], self.material.E0, self.material.alpha
+            )
+            self.writer.write_frame(
+                self.state.t,
+                self.state.step,
+                g["u"],
+                g["strain"],
+                g["traction"],
+                g["opening"],
+                dmg,
+                g["ev"],
+                self.current_pressure(),
+                reac,
+                self.state.energies.as_dict(),
+            )
         self._n_frames += 1
         self.output_seconds = getattr(self, "output_seconds", 0.0) + time.perf_counter() - t0
 
@@ -420,15 +546,22 @@ class DistributedMechSolver(MechSolver):
         self.update_elastic_energy()
         st = self.state
         waits = self.comm.allgather(self.halo.wait_seconds)
-        summary = {"role": self.role, "steps": st.step, "t": st.t, "dt": self.dt,
-                   "dt_stable": self.dt_stable, "wall": wall, "frames": self._n_frames,
-                   "ranks": self.size,
-                   "facet_updates_per_s": st.step * self.mesh.facets.n / max(wall, 1e-9),
-                   "halo_bytes_per_step": self.comm.allreduce(self.halo.bytes_per_step),
-                   "halo_wait_max_s": max(waits),
-                   "output_seconds": getattr(self, "output_seconds", 0.0),
-                   "added_mass": self.added_mass, **{f"energy_{k}": v for k, v in
-                                                     st.energies.as_dict().items()}}
+        summary = {
+            "role": self.role,
+            "steps": st.step,
+            "t": st.t,
+            "dt": self.dt,
+            "dt_stable": self.dt_stable,
+            "wall": wall,
+            "frames": self._n_frames,
+            "ranks": self.size,
+            "facet_updates_per_s": st.step * self.mesh.facets.n / max(wall, 1e-9),
+            "halo_bytes_per_step": self.comm.allreduce(self.halo.bytes_per_step),
+            "halo_wait_max_s": max(waits),
+            "output_seconds": getattr(self, "output_seconds", 0.0),
+            "added_mass": self.added_mass,
+            **{f"energy_{k}": v for k, v in st.energies.as_dict().items()},
+        }
         if self.writer is not None:
             self.writer.close(summary)
             self.writer = None
@@ -447,7 +580,7 @@ class DistributedMechSolver(MechSolver):
         self._snapshot_id += 1
         st = self.state
         snap = {f"state_{k}": getattr(st, k).copy() for k in self._STATE_ARRAYS[1:]}
-        snap["u_local"] = self._u_all.copy()          # owned rows (= state.u) and ghosts
+        snap["u_local"] = self._u_all.copy()  # owned rows (= state.u) and ghosts
         snap["hist_local"] = self.hist.copy()
         snap.update(self._save_clock_and_pressure())
         self._snapshot = (self._snapshot_id, snap)
@@ -463,9 +596,10 @@ class DistributedMechSolver(MechSolver):
         g = self.gather_fields()
         h = self.gather_history()
         st = self.state
-        dyn = self.comm.gather((self.layout.owned_g,
-                                np.stack([getattr(st, k) for k in self._STATE_ARRAYS[1:]])),
-                               root=0)
+        dyn = self.comm.gather(
+            (self.layout.owned_g, np.stack([getattr(st, k) for k in self._STATE_ARRAYS[1:]])),
+            root=0,
+        )
         if self.rank != 0:
             return None
         rows = np.empty((len(self._STATE_ARRAYS) - 1, self.mesh.particles.n, 6))
@@ -473,8 +607,13 @@ class DistributedMechSolver(MechSolver):
             rows[:, pid] = x
         out = {"state_u": g["u"]}
         out.update({f"state_{k}": rows[i] for i, k in enumerate(self._STATE_ARRAYS[1:])})
-        out.update(facets_history=h, facets_strain=g["strain"], facets_traction=g["traction"],
-                   facets_opening=g["opening"], facets_volumetric_strain=g["ev"])
+        out.update(
+            facets_history=h,
+            facets_strain=g["strain"],
+            facets_traction=g["traction"],
+            facets_opening=g["opening"],
+            facets_volumetric_strain=g["ev"],
+        )
         out.update(self._save_clock_and_pressure())
         return out
 
@@ -486,9 +625,11 @@ class DistributedMechSolver(MechSolver):
         if "rank_snapshot" in saved:
             token = int(np.asarray(saved["rank_snapshot"]))
             if self._snapshot is None or self._snapshot[0] != token:
-                raise ValueError(f"rank {self.rank}: no window checkpoint {token} in memory "
-                                 f"(the last saved is "
-                                 f"{self._snapshot[0] if self._snapshot else None})")
+                raise ValueError(
+                    f"rank {self.rank}: no window checkpoint {token} in memory "
+                    f"(the last saved is "
+                    f"{self._snapshot[0] if self._snapshot else None})"
+                )
             snap = self._snapshot[1]
             np.copyto(self._u_all, snap["u_local"])
             np.copyto(self.hist, snap["hist_local"])
@@ -500,9 +641,11 @@ class DistributedMechSolver(MechSolver):
         u = np.asarray(saved["state_u"])
         h = np.asarray(saved["facets_history"])
         if u.shape != (self.mesh.particles.n, 6) or h.shape[0] != self.mesh.facets.n:
-            raise ValueError(f"the checkpoint holds {u.shape[0]} particles and {h.shape[0]} "
-                             f"facets, the mesh {self.mesh.particles.n} and "
-                             f"{self.mesh.facets.n}: it is another mesh's")
+            raise ValueError(
+                f"the checkpoint holds {u.shape[0]} particles and {h.shape[0]} "
+                f"facets, the mesh {self.mesh.particles.n} and "
+                f"{self.mesh.facets.n}: it is another mesh's"
+            )
         np.copyto(self._u_all, u[np.concatenate([L.owned_g, L.ghost_g])])
         np.copyto(self.hist, h[L.facets_g])
         for k in self._STATE_ARRAYS[1:]:

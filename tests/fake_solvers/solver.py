@@ -29,12 +29,31 @@ from ipc.schedule import Schedule
 from mldpm_case import register_section
 
 KNOBS = {
-    "n_tets": 10, "n_facets": 120, "n_particles": 20, "n_flow_elements": 15,
-    "b": 0.5, "K": 1.0, "S": 1.0, "tau": 1.0, "p_bc": 1.0, "rate": 0.1,
-    "crack_gain": 1e-3, "nsub": 20, "step_sleep": 0.0, "die_at_step": -1,
-    "die_role": "", "hang_at_step": -1, "hang_role": "", "fingerprint": "fake-mesh-1",
-    "fingerprint_flow": "", "n_tets_flow": -1, "init_sleep": 0.0, "init_sleep_role": "",
-    "crash_at_step": -1, "crash_role": "", "time_offset_flow": 0.0,
+    "n_tets": 10,
+    "n_facets": 120,
+    "n_particles": 20,
+    "n_flow_elements": 15,
+    "b": 0.5,
+    "K": 1.0,
+    "S": 1.0,
+    "tau": 1.0,
+    "p_bc": 1.0,
+    "rate": 0.1,
+    "crack_gain": 1e-3,
+    "nsub": 20,
+    "step_sleep": 0.0,
+    "die_at_step": -1,
+    "die_role": "",
+    "hang_at_step": -1,
+    "hang_role": "",
+    "fingerprint": "fake-mesh-1",
+    "fingerprint_flow": "",
+    "n_tets_flow": -1,
+    "init_sleep": 0.0,
+    "init_sleep_role": "",
+    "crash_at_step": -1,
+    "crash_role": "",
+    "time_offset_flow": 0.0,
 }
 
 
@@ -82,9 +101,9 @@ class FakeSolver:
         self.e_prev = np.zeros(n)
         self.e_in = np.zeros(n)
         self.p_in = np.zeros(n)
-        self.pa_prev = np.zeros(n)   # pressures the mech applied (fixed-stress lag)
+        self.pa_prev = np.zeros(n)  # pressures the mech applied (fixed-stress lag)
         self.pa_in = np.zeros(n)
-        self.beta = 0.0              # fixed-stress b^2/K_dr, 0 = off
+        self.beta = 0.0  # fixed-stress b^2/K_dr, 0 = off
         self.hold_next_window_pressure = False
         self.history = []
         self.progress = Progress(role, t_end=self.schedule.t_sim)
@@ -107,9 +126,14 @@ class FakeSolver:
             self.result = None
         self._update_mech()
         return {
-            "role": self.role, "mesh_fingerprint": fp,
-            "counts": {"particles": self.k["n_particles"], "tets": self.n_tets,
-                       "facets": self.k["n_facets"], "flow_elements": self.k["n_flow_elements"]},
+            "role": self.role,
+            "mesh_fingerprint": fp,
+            "counts": {
+                "particles": self.k["n_particles"],
+                "tets": self.n_tets,
+                "facets": self.k["n_facets"],
+                "flow_elements": self.k["n_flow_elements"],
+            },
             "biot_coefficient": self.k["b"],
             "drained_bulk_modulus": self.k["K"],
         }
@@ -136,8 +160,11 @@ class FakeSolver:
     def fields_out(self):
         if self.role == "mech":
             w = np.full(self.k["n_facets"], self.k["crack_gain"] * float(self.e.mean()))
-            return {"crack_opening_normal": w, "volumetric_strain": self.e.copy(),
-                    "pressure_applied": self.p_in.copy()}
+            return {
+                "crack_opening_normal": w,
+                "volumetric_strain": self.e.copy(),
+                "pressure_applied": self.p_in.copy(),
+            }
         return {"pressure": self.p.copy()}
 
     def fields_in(self, fields):
@@ -173,20 +200,27 @@ class FakeSolver:
             kt = self.schedule.k_time
             nsub = k["nsub"]
             dtf = kt * (t_mech - t0) / nsub
-            de = (self.e_in - self.e_prev) / nsub   # ramp e_prev -> e_in
+            de = (self.e_in - self.e_prev) / nsub  # ramp e_prev -> e_in
             dpa = (self.pa_in - self.pa_prev) / nsub
             fs = self.beta / k["S"]
             for _ in range(nsub):
                 # backward Euler of dp/dt = -(p - p_bc)/tau - (b/S) de/dt, with the
                 # fixed-stress storage (beta/S)(dp - dp_applied) when beta > 0
-                self.p = ((1.0 + fs) * self.p + dtf / k["tau"] * k["p_bc"]
-                          - k["b"] / k["S"] * de + fs * dpa) / (1.0 + fs + dtf / k["tau"])
+                self.p = (
+                    (1.0 + fs) * self.p
+                    + dtf / k["tau"] * k["p_bc"]
+                    - k["b"] / k["S"] * de
+                    + fs * dpa
+                ) / (1.0 + fs + dtf / k["tau"])
                 self.progress.update(step=self.step, t=self.t)
             self.t = t_mech + k["time_offset_flow"]
 
     def write_output(self):
-        rec = {"t": self.t, "p_mean": float((self.p if self.role == "flow" else self.p_in).mean()),
-               "e_mean": float((self.e if self.role == "mech" else self.e_in).mean())}
+        rec = {
+            "t": self.t,
+            "p_mean": float((self.p if self.role == "flow" else self.p_in).mean()),
+            "e_mean": float((self.e if self.role == "mech" else self.e_in).mean()),
+        }
         self.history.append(rec)
         if self.result:
             self.result.write(json.dumps(rec) + "\n")

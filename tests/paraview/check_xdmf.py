@@ -71,7 +71,7 @@ def check(path, reader_name):
     _select_all(reader)
     times = list(reader.TimestepValues) if reader.TimestepValues else []
     blocks = {}
-    for t in (times or [None]):
+    for t in times or [None]:
         if t is None:
             reader.UpdatePipeline()
         else:
@@ -82,9 +82,15 @@ def check(path, reader_name):
         leaves = []
         _leaves(data, "", leaves)
         for name, obj in leaves:
-            b = blocks.setdefault(name, {"points": obj.GetNumberOfPoints(),
-                                         "cells": obj.GetNumberOfCells(),
-                                         "point": {}, "cell": {}})
+            b = blocks.setdefault(
+                name,
+                {
+                    "points": obj.GetNumberOfPoints(),
+                    "cells": obj.GetNumberOfCells(),
+                    "point": {},
+                    "cell": {},
+                },
+            )
             for center, d in (("point", obj.GetPointData()), ("cell", obj.GetCellData())):
                 for arr, (nc, s) in _arrays(d).items():
                     b[center].setdefault(arr, [nc, []])[1].append(s)
@@ -97,10 +103,18 @@ def main(paths):
         for name in READERS:
             res = check(path, name)
             print("XDMFCHECK " + json.dumps(res), flush=True)
-            arrays = sorted(f"{b}/{a}[{v[0]}]" for b, blk in res["blocks"].items()
-                            for c in ("point", "cell") for a, v in blk[c].items())
-            print(f"{path} {name}: {len(res['times'])} times, {len(res['blocks'])} blocks, "
-                  f"arrays: {' '.join(arrays) or 'NONE'}", file=sys.stderr, flush=True)
+            arrays = sorted(
+                f"{b}/{a}[{v[0]}]"
+                for b, blk in res["blocks"].items()
+                for c in ("point", "cell")
+                for a, v in blk[c].items()
+            )
+            print(
+                f"{path} {name}: {len(res['times'])} times, {len(res['blocks'])} blocks, "
+                f"arrays: {' '.join(arrays) or 'NONE'}",
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

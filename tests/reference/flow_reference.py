@@ -38,8 +38,7 @@ def crack_state(geom, opening, series="lengths"):
     return vc, kc
 
 
-def residual(geom, active, mat, p, p_old, ev_old, ev_new, vc_old, vc_new, kc, dt,
-             variant="full"):
+def residual(geom, active, mat, p, p_old, ev_old, ev_new, vc_old, vc_new, kc, dt, variant="full"):
     """Residual per node [m^3/s]; ``mat`` has b, M_b, K_f, kappa_0, mu_f, p_0."""
     R = np.zeros(geom.n_nodes)
     inv_Kf = 0.0 if np.isinf(mat["K_f"]) else 1.0 / mat["K_f"]
@@ -103,20 +102,25 @@ def material_toml(**over) -> str:
     mat = {**TABLE1, **over}
     b = mat.pop("b")
     return f"[biot]\nb = {float(b)!r}\n[flow.material]\n" + "".join(
-        f"{k} = {'inf' if v == float('inf') else repr(float(v))}\n" for k, v in mat.items())
+        f"{k} = {'inf' if v == float('inf') else repr(float(v))}\n" for k, v in mat.items()
+    )
 
 
 def pressure_bcs(values: dict) -> str:
     """``[[flow.bc]]`` tables of constant Dirichlet pressures, ``{set name: p [Pa]}``."""
-    return "".join(f'[[flow.bc]]\nset = "{name}"\nkind = "pressure"\nvalue = {float(v)!r}\n'
-                   for name, v in values.items())
+    return "".join(
+        f'[[flow.bc]]\nset = "{name}"\nkind = "pressure"\nvalue = {float(v)!r}\n'
+        for name, v in values.items()
+    )
 
 
 def prism_mesh_toml(size=(0.5, 0.1, 0.1), d_min=0.01, seed=1) -> str:
     """``[mesh]`` of a prism with aggregates d_min..2 d_min (Fuller 0.5, v_a 0.56)."""
-    return (f"[mesh]\ngeometry = \"prism\"\nseed = {seed}\nsize = {list(size)}\n"
-            f"[mesh.aggregates]\nd_min = {d_min}\nd_max = {2 * d_min}\nn_F = 0.5\n"
-            "volume_fraction = 0.56\n")
+    return (
+        f'[mesh]\ngeometry = "prism"\nseed = {seed}\nsize = {list(size)}\n'
+        f"[mesh.aggregates]\nd_min = {d_min}\nd_max = {2 * d_min}\nn_F = 0.5\n"
+        "volume_fraction = 0.56\n"
+    )
 
 
 def run_flow(text: str, mesh, out_dir=None):
@@ -151,9 +155,16 @@ def kernel_params(mat: dict, variant: str, **options):
     """``flow_solver.assembly.KernelParams`` of the material dict ``mat``."""
     from flow_solver.assembly import VARIANTS, KernelParams
 
-    return KernelParams(b=mat["b"], inv_M_b=1 / mat["M_b"], inv_K_f=1 / mat["K_f"],
-                        kappa_0=mat["kappa_0"], inv_mu_f=1 / mat["mu_f"], p_0=mat["p_0"],
-                        variant=VARIANTS[variant], **options)
+    return KernelParams(
+        b=mat["b"],
+        inv_M_b=1 / mat["M_b"],
+        inv_K_f=1 / mat["K_f"],
+        kappa_0=mat["kappa_0"],
+        inv_mu_f=1 / mat["mu_f"],
+        p_0=mat["p_0"],
+        variant=VARIANTS[variant],
+        **options,
+    )
 
 
 def assert_kernel_matches(out, pattern, fun, p):
@@ -164,8 +175,9 @@ def assert_kernel_matches(out, pattern, fun, p):
 
     R_ref = fun(p)
     free = pattern.free_nodes
-    assert_allclose(out["residual"][free], R_ref[free], rtol=1e-12,
-                    atol=1e-12 * np.abs(R_ref).max())
+    assert_allclose(
+        out["residual"][free], R_ref[free], rtol=1e-12, atol=1e-12 * np.abs(R_ref).max()
+    )
     J = pattern.matrix(out["data"]).toarray()
     J_fd = jacobian_fd(fun, p, free)
     assert_allclose(J, J_fd, rtol=0, atol=1e-6 * np.abs(J_fd).max())

@@ -23,9 +23,17 @@ def facet_jump(coords, facet_particles, centroid, dof):
 def facet_strains(coords, facet_particles, centroid, normal, m, l, ell, dof):
     """Eq. 1: (e_N, e_M, e_L) per facet [-]."""
     jump = facet_jump(coords, facet_particles, centroid, dof)
-    return np.stack([np.einsum("ki,ki->k", normal, jump),
-                     np.einsum("ki,ki->k", m, jump),
-                     np.einsum("ki,ki->k", l, jump)], axis=1) / ell[:, None]
+    return (
+        np.stack(
+            [
+                np.einsum("ki,ki->k", normal, jump),
+                np.einsum("ki,ki->k", m, jump),
+                np.einsum("ki,ki->k", l, jump),
+            ],
+            axis=1,
+        )
+        / ell[:, None]
+    )
 
 
 def tet_volumetric_strain(coords, tet_nodes, dof):
@@ -38,13 +46,26 @@ def tet_volumetric_strain(coords, tet_nodes, dof):
     for t, nodes in enumerate(tet_nodes):
         X = coords[nodes[1:]] - coords[nodes[0]]
         U = dof[nodes[1:], :3] - dof[nodes[0], :3]
-        G = np.linalg.solve(X, U)          # G[i, j] = d u_j / d x_i
+        G = np.linalg.solve(X, U)  # G[i, j] = d u_j / d x_i
         out[t] = np.trace(G)
     return out
 
 
-def elastic_particle_forces(coords, facet_particles, centroid, normal, m, l, ell, area, E_N,
-                            E_T, dof, pressure=None, biot=0.0):
+def elastic_particle_forces(
+    coords,
+    facet_particles,
+    centroid,
+    normal,
+    m,
+    l,
+    ell,
+    area,
+    E_N,
+    E_T,
+    dof,
+    pressure=None,
+    biot=0.0,
+):
     """Forces and moments on every particle from elastic facets (Eqs. 2, 8-10), (n_p, 6).
 
     Facet k applies +A t_total at its centroid to particle I and -A t_total to J,

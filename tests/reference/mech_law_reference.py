@@ -110,8 +110,11 @@ def update(P, st_, eN, eM, eL, eV, ell):
             Hs = P.r_s * E0
             ex = eps_max / math.sqrt(a) - ss / ET
             coh = ss * math.exp(-Hs * ex / ss) if ex > 0.0 else ss
-            sbs = (coh + (P.mu_0 - P.mu_inf) * P.sigma_N0 * (1.0 - math.exp(tN / P.sigma_N0))
-                   - P.mu_inf * tN)
+            sbs = (
+                coh
+                + (P.mu_0 - P.mu_inf) * P.sigma_N0 * (1.0 - math.exp(tN / P.sigma_N0))
+                - P.mu_inf * tN
+            )
             tMe = st_["tM"] + ET * (eM - st_["eM"])
             tLe = st_["tL"] + ET * (eL - st_["eL"])
             te = math.hypot(tMe, tLe)
@@ -119,7 +122,10 @@ def update(P, st_, eN, eM, eL, eV, ell):
                 tM, tL = tMe * sbs / te, tLe * sbs / te
             else:
                 tM, tL = tMe, tLe
-    st_["W"] += 0.5 * ((tN + st_["tN"]) * (eN - st_["eN"]) + (tM + st_["tM"]) * (eM - st_["eM"])
-                       + (tL + st_["tL"]) * (eL - st_["eL"]))
+    st_["W"] += 0.5 * (
+        (tN + st_["tN"]) * (eN - st_["eN"])
+        + (tM + st_["tM"]) * (eM - st_["eM"])
+        + (tL + st_["tL"]) * (eL - st_["eL"])
+    )
     st_.update(eN=eN, eM=eM, eL=eL, tN=tN, tM=tM, tL=tL)
     return (tN, tM, tL, ell * (eN - tN / E0), ell * (eM - tM / ET), ell * (eL - tL / ET))

@@ -512,6 +512,7 @@ class DistributedMechSolver(MechSolver):
         reac = self.reactions()
         g = self.gather_fields()
         if self.rank == 0 and self.writer is not None:
+            assert g is not None  # rank 0 holds the gathered fields
             dmg = damage_indicator(
                 g["strain"], g["traction"], self.material.E0, self.material.alpha
             )
@@ -602,6 +603,7 @@ class DistributedMechSolver(MechSolver):
         )
         if self.rank != 0:
             return None
+        assert g is not None  # rank 0 holds the gathered fields
         rows = np.empty((len(self._STATE_ARRAYS) - 1, self.mesh.particles.n, 6))
         for pid, x in dyn:
             rows[:, pid] = x

@@ -84,6 +84,7 @@ def stiff(mesh, lat):
     return kinematic_stiffness(mesh, lat, E0, ALPHA)
 
 
+@pytest.mark.slow  # explicit solver runs: 17-26 s each here
 def test_stiffness_is_the_solvers_elastic_operator(mesh, lat):
     mat = MaterialParams(rho_s=2400.0, E0=E0, alpha=ALPHA, elastic_only=True)
     grad = tet_shape_gradients(mesh.particles.coords, mesh.tets.nodes)
@@ -192,6 +193,7 @@ rise_time = 2.0e-4
 """
 
 
+@pytest.mark.slow  # explicit solver runs: 17-26 s each here
 def test_direct_solve_is_the_explicit_end_state(mesh, lat):
     s = MechSolver(Case.from_text(MESH + MATERIAL + OEDOMETER), mesh)
     s.initialize()

@@ -28,6 +28,9 @@ from reference.paper_decks import paper_deck
 
 from mesh_gen import decks
 
+# reads and builds the paper's full decks: out of the fast tier
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def terzaghi():

@@ -44,6 +44,9 @@ from mech_solver.solver import MechSolver
 from mesh_gen import decks
 from mldpm_case import Case
 
+# reads and builds the paper's full decks: out of the fast tier
+pytestmark = pytest.mark.slow
+
 E0, ALPHA, T_STAR, L, AREA = 2.15e10, 0.3, 1.0e6, 0.5, 0.01
 
 

@@ -192,6 +192,7 @@ def _synthetic_run(d: Path, text: str, mesh, mesh_path: Path, ref: T.Reference, 
         h["frames/pressure"] = pres
 
 
+@pytest.mark.slow  # a post-processed run per mode, about 1.2 s each
 @pytest.mark.parametrize("mode", [1, 2])
 def test_errors_json_holds_both_sets(ci, tmp_path, mode):
     mesh, mesh_path = ci

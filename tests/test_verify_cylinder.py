@@ -104,6 +104,7 @@ def test_errors_zero_for_the_analytical_fields(tmp_path):
     )
 
 
+@pytest.mark.slow  # about 1.2 s
 def test_errors_report_the_perturbation(tmp_path):
     """u scaled by 1.03 -> 3 % in every bin; p shifted by 1 % of p_i -> 1 % (to 1e-9)."""
     case = _case()

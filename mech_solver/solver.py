@@ -106,10 +106,10 @@ class StepMesh:
         self.particles = mesh.particles
         self.tets = mesh.tets
         self.facets = self._Counts(mesh.facets.n)
-        self.flow = self._Counts(0, mesh.flow.n_nodes, mesh.flow.n_elements)
+        flow = mesh.flow  # a stand-in mesh (benchmarks) may carry only the element count
+        self.flow = self._Counts(0, getattr(flow, "n_nodes", 0), flow.n_elements)
         self.node_sets = mesh.node_sets
         self.fingerprint = mesh.fingerprint
-        self.counts = mesh.counts
 
     @classmethod
     def of(cls, mesh) -> StepMesh:

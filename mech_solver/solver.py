@@ -206,19 +206,7 @@ class MechSolver:
         self.facets.forces(st.u, st.f_int, record=True)
         it._sum_forces(st.f_int, st.f_ext, np.zeros_like(st.f), st.f)
         if self.out_dir is not None:
-            attrs = {
-                "case_text": self.case.text,
-                "case_path": self.case.path,
-                "mesh_fingerprint": self.mesh.fingerprint,
-                "version": package_version(),
-                "git_commit": git_commit(),
-                "dt": self.dt,
-                "dt_stable": self.dt_stable,
-                "mass_scale": self.settings.time.mass_scale,
-                "added_mass": self.added_mass,
-                "mass_damping": self.c,
-                "material": repr(self.material.as_dict()),
-            }
+            attrs = self._output_attrs()
             self.writer = MechWriter(
                 self.out_dir,
                 self.mesh,
@@ -227,8 +215,28 @@ class MechSolver:
                 facets=self.settings.output.facets,
                 xdmf=self.settings.output.xdmf,
             )
-        sch = self.schedule
         self.mesh = StepMesh.of(self.mesh)  # the writer has the geometry: keep what a step needs
+        return self._init_info()
+
+    def _output_attrs(self) -> dict:
+        """The run's attributes stored in ``mech.h5`` (case, mesh, version, time step)."""
+        return {
+            "case_text": self.case.text,
+            "case_path": self.case.path,
+            "mesh_fingerprint": self.mesh.fingerprint,
+            "version": package_version(),
+            "git_commit": git_commit(),
+            "dt": self.dt,
+            "dt_stable": self.dt_stable,
+            "mass_scale": self.settings.time.mass_scale,
+            "added_mass": self.added_mass,
+            "mass_damping": self.c,
+            "material": repr(self.material.as_dict()),
+        }
+
+    def _init_info(self) -> dict:
+        """What the mechanics tells its peer at the init sync point."""
+        sch = self.schedule
         return {
             "role": self.role,
             "mesh_fingerprint": self.mesh.fingerprint,

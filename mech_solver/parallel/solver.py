@@ -327,40 +327,9 @@ class DistributedMechSolver(MechSolver):
         self._facet_forces()
         np.copyto(st.f_int, self._slabs[:, : self.layout.n_own].sum(axis=0))
         it._sum_forces(st.f_int, st.f_ext, np.zeros_like(st.f), st.f)
-        sch = self.schedule
-        info = {
-            "role": self.role,
-            "mesh_fingerprint": self.mesh.fingerprint,
-            "counts": {
-                "particles": self.mesh.particles.n,
-                "tets": self.mesh.tets.n,
-                "facets": self.mesh.facets.n,
-                "flow_elements": self.mesh.flow.n_elements,
-            },
-            "k_time": sch.k_time if sch is not None else 1.0,
-            "sync_times": sch.sync_times.tolist() if sch is not None else [],
-            "scheme": sch.scheme if sch is not None else "jacobi",
-            "biot_coefficient": self.material.b,
-            "drained_bulk_modulus": self.material.E0 / 3.0,
-            "ranks": self.size,
-        }
+        info = {**self._init_info(), "ranks": self.size}
         if self.rank == 0 and self._out_dir_root is not None:
-            from ipc.version import git_commit, package_version
-
-            attrs = {
-                "case_text": self.case.text,
-                "case_path": self.case.path,
-                "mesh_fingerprint": self.mesh.fingerprint,
-                "version": package_version(),
-                "git_commit": git_commit(),
-                "dt": self.dt,
-                "dt_stable": self.dt_stable,
-                "mass_scale": self.settings.time.mass_scale,
-                "added_mass": self.added_mass,
-                "mass_damping": self.c,
-                "material": repr(self.material.as_dict()),
-                "mpi_ranks": self.size,
-            }
+            attrs = {**self._output_attrs(), "mpi_ranks": self.size}
             self.writer = MechWriter(
                 self._out_dir_root,
                 self.mesh,

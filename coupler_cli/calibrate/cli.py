@@ -128,15 +128,19 @@ def _run(fn):
         sys.exit(2)
 
 
-@main.command("measure")
-@click.argument("case_file", metavar="CASE", type=click.Path(dir_okay=False))
-@click.option(
+#: both commands' --mesh
+_mesh_option = click.option(
     "--mesh",
     "mesh_file",
     type=click.Path(dir_okay=False, exists=True),
     default=None,
     help="Use this mesh.h5 instead of the case's (cached) mesh.",
 )
+
+
+@main.command("measure")
+@click.argument("case_file", metavar="CASE", type=click.Path(dir_okay=False))
+@_mesh_option
 @click.option(
     "--json",
     "json_file",
@@ -200,13 +204,7 @@ def measure_cmd(case_file: str, mesh_file: str | None, json_file: str | None) ->
     default="",
     help="Comma-separated seeds on which to re-run the tension test at the fit.",
 )
-@click.option(
-    "--mesh",
-    "mesh_file",
-    type=click.Path(dir_okay=False, exists=True),
-    default=None,
-    help="Use this mesh.h5 instead of the case's (cached) mesh.",
-)
+@_mesh_option
 @click.option(
     "-o",
     "--case-out",

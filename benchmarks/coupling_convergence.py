@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
+# the repository before this folder: benchmarks/mesh_gen.py would shadow the mesh_gen package
+sys.path.insert(0, str(REPO))
 
 SCHEMES = {
     "jacobi": 'scheme = "jacobi"',
@@ -174,6 +176,13 @@ def main(argv=None) -> int:
     ap.add_argument("--json")
     ap.add_argument("--keep", help="run in this folder and keep the results")
     ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an extra [coupling] line for every run (e.g. tol=1e-5)",
+    )
+    ap.add_argument(
         "--scale",
         action="append",
         default=[],
@@ -187,6 +196,7 @@ def main(argv=None) -> int:
     for item in a.scale:
         key, facs = item.split("=")
         scales = [{**s0, key: float(f)} for s0 in scales for f in facs.split(",")]
+    extra = "".join(f"{kv.split('=', 1)[0]} = {kv.split('=', 1)[1]}\n" for kv in a.set)
     rows = []
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(a.keep or td)
@@ -199,7 +209,7 @@ def main(argv=None) -> int:
         for scheme, sc in ((x, y) for x in a.schemes.split(",") for y in scales):
             for d in (float(x) for x in a.damping.split(",")):
                 for n in (int(x) for x in a.n_sync.split(",")):
-                    r = run_one(tmp, a.mode, a.mesh, scheme, n, d, scale=sc)
+                    r = run_one(tmp, a.mode, a.mesh, scheme, n, d, extra, scale=sc)
                     r["scale"] = sc
                     rows.append(r)
                     it = r.get("coupling", {}).get("iterations_mean", float("nan"))

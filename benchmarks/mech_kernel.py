@@ -62,6 +62,7 @@ import numpy as np  # noqa: E402
 from numba import njit, prange  # noqa: E402
 from reference.cases import prism_mesh_toml  # noqa: E402
 
+from mech_solver.facet_forces import N_GEOM  # noqa: E402
 from mech_solver.law import N_HISTORY  # noqa: E402
 from mech_solver.law.kernel import H_EN_MAX, H_EN_MIN, H_ET2_MAX  # noqa: E402
 from mech_solver.law.params import P_ALPHA, P_EPS_C0, P_EPS_LB2  # noqa: E402
@@ -179,13 +180,13 @@ def triad_bandwidth(n: int = 20_000_000, reps: int = 5) -> float:
 def bytes_per_facet_update(scatter: str) -> float:
     """Compulsory memory traffic of one facet update [B].
 
-    Geometry row 11 x 8, local edge code 1, history read + write 2 x N_HISTORY x 8,
+    Geometry row N_GEOM x 8, local edge code 1, history read + write 2 x N_HISTORY x 8,
     tet nodes and shape gradients (4 x 8 + 12 x 8) / 12 per facet; "csr" adds the
     particle ids 2 x 8, the per-facet force written and read back (2 x 24), the
     centroid re-read (24) and the CSR entries (2 x 8). Particle motion, coordinates
     and force slabs are ~1/60 of the facet data and cache-resident: not counted.
     """
-    b = 11 * 8 + 1 + 2 * N_HISTORY * 8 + (4 * 8 + 12 * 8) / 12.0
+    b = N_GEOM * 8 + 1 + 2 * N_HISTORY * 8 + (4 * 8 + 12 * 8) / 12.0
     if scatter == "csr":
         b += 16 + 2 * 24 + 24 + 16
     return b

@@ -26,9 +26,10 @@ measurement (``benchmarks/mech_kernel.py``):
 * ``"csr"``: each facet writes its force vector to a (n_facets, 3) array; a
   gather over a particle -> facet CSR index then adds forces and moments.
 
-The lean per-facet layout read by the kernels is one (n_facets, 11) float64
+The lean per-facet layout read by the kernels is one (n_facets, 12) float64
 row per facet (:data:`GEOM_COLUMNS`): n, m, centroid, projected area, edge
-length; l = n x m is recomputed (mesh contract).
+length and its inverse (the strains of Eq. 1 without a division per facet);
+l = n x m is recomputed (mesh contract).
 """
 
 from __future__ import annotations
@@ -55,18 +56,20 @@ GEOM_COLUMNS = (
     "cz",
     "projected_area",
     "edge_length",
+    "inv_edge_length",
 )
 N_GEOM = len(GEOM_COLUMNS)
 
 
 def pack_facet_geometry(facets) -> np.ndarray:
-    """The (n_facets, 11) row layout of :data:`GEOM_COLUMNS` from ``mesh.facets``."""
+    """The (n_facets, 12) row layout of :data:`GEOM_COLUMNS` from ``mesh.facets``."""
     g = np.empty((facets.n, N_GEOM))
     g[:, 0:3] = facets.normal
     g[:, 3:6] = facets.m
     g[:, 6:9] = facets.centroid
     g[:, 9] = facets.projected_area
     g[:, 10] = facets.edge_length
+    g[:, 11] = 1.0 / facets.edge_length
     return g
 
 
@@ -117,7 +120,7 @@ def _frame_strains(g, k, jx, jy, jz):
     ly = nz * mx - nx * mz
     lz = nx * my - ny * mx
     ell = g[k, 10]
-    inv = 1.0 / ell
+    inv = g[k, 11]
     eN = (nx * jx + ny * jy + nz * jz) * inv
     eM = (mx * jx + my * jy + mz * jz) * inv
     eL = (lx * jx + ly * jy + lz * jz) * inv
@@ -418,9 +421,9 @@ class FacetArrays(NamedTuple):
         ``4 li + lj``: positions of facet k's particles I, J in its tet's node list.
     facet_particles : (n_facets, 2) int64
         Particles I, J of each facet.
-    geom : (n_facets, 11) float64
+    geom : (n_facets, 12) float64
         Packed facet rows (:data:`GEOM_COLUMNS`): normal n, direction m [-],
-        centroid [m], projected area [m^2], edge length [m].
+        centroid [m], projected area [m^2], edge length [m] and its inverse [1/m].
     tet_nodes : (n_tets, 4) int64
         Nodes of each tet; facets ``12 t .. 12 t + 11`` belong to tet t.
     tet_grad : (n_tets, 12) float64

@@ -78,6 +78,7 @@ def test_kernel_matches_twin_on_random_paths(name):
         out = np.zeros(6)
         ref = new_state()
         t_prev = 0.0
+        eN_prev = 0.0
         for k in range(len(strains)):
             eN, eM, eL = strains[k]
             facet_update(eN, eM, eL, eV[k], ell, p, h, out)
@@ -94,11 +95,21 @@ def test_kernel_matches_twin_on_random_paths(name):
                 visited.add("compaction")
             if eN <= 0 and np.hypot(out[1], out[2]) > P.r_st * P.sigma_t:
                 visited.add("friction")
+            if eN > 0 >= eN_prev and h[H_EN_MAX] > e0:
+                # the kernel rebuilds its H_Q (sigma - E0 e) from the compression step's
+                # tractions here; everywhere else it carries it from the last tension step
+                visited.add("damaged facet reopened after compression")
             t_prev = out[0]
+            eN_prev = eN
         assert_allclose(h[H_WORK], ref["W"], rtol=1e-8, atol=1e-6)
-    assert {"softening", "open crack", "damaged unloading", "compaction", "friction"} <= visited, (
-        visited
-    )
+    assert {
+        "softening",
+        "open crack",
+        "damaged unloading",
+        "compaction",
+        "friction",
+        "damaged facet reopened after compression",
+    } <= visited, visited
 
 
 @pytest.mark.slow
@@ -154,7 +165,7 @@ def test_bounded_shortcut_gives_the_exact_effective_stress(name):
         ell = rng.uniform(0.05, 1.2) * P.l_t
         trial = rng.uniform(-0.2, 1.2) * P.sigma_t * rng.choice([1.0, 0.1, 0.01])
         exact = tensile_boundary(eN, eT2, 1.0 / eps, eps, eps_max, ell, p)
-        fast = _boundary(eN, eT2, 1.0 / eps, eps, eps_max, ell, p, trial)
+        fast = _boundary(eN, eT2, 1.0 / eps, eps, eps_max * eps_max, ell, p, trial)
         skipped += fast == np.inf
         assert min(max(trial, 0.0), fast) == min(max(trial, 0.0), exact)
     assert 200 < skipped < 3800, skipped

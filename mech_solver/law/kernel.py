@@ -18,7 +18,16 @@ History per facet (``N_HISTORY`` float64, index constants ``H_*``):
 ``H_WORK``    work density W = integral of t . de [J/m^3], trapezoidal;
               the facet's work is W A ell and its dissipated part is
               W - (t_N^2 / E0 + (t_M^2 + t_L^2) / E_T) / 2
+``H_Q``       sigma - E0 e [Pa] (effective stress minus E0 times effective
+              strain) of the last step in the fracture regime (e_N > 0), which
+              writes it; valid when the previous step had e_N > 0 off the fast
+              path (after a compression step it is rebuilt from H_EN..H_TL; on
+              the fast path it is 0 by Eq. 2 and not written)
 ============  =========================================================
+
+The elastic trial of the effective stress in tension is t_old + E0 (e - e_old)
+= E0 e + H_Q: the two square roots of t_old and e_old are not taken again each
+step (the divide/square-root unit is what the damaged facets wait for).
 
 Fast path. A facet whose whole history stayed inside a conservative elastic
 domain -- maximum effective strain below min_omega sigma_0(omega) / E0, never
@@ -75,8 +84,9 @@ H_EN_MAX = 6
 H_ET2_MAX = 7
 H_EN_MIN = 8
 H_WORK = 9
+H_Q = 10
 #: number of float64 history values per facet
-N_HISTORY = 10
+N_HISTORY = 11
 
 #: out[] layout written by facet_update
 OUT_TN = 0
@@ -131,9 +141,12 @@ def facet_law(eN, eM, eL, eV, ell, p, hist, k):
     tM_o = hist[k, H_TM]
     tL_o = hist[k, H_TL]
     eT2 = eM * eM + eL * eL
-    eN_max = max(hist[k, H_EN_MAX], eN)
-    eT2_max = max(hist[k, H_ET2_MAX], eT2)
-    eN_min = min(hist[k, H_EN_MIN], eN)
+    eN_max_o = hist[k, H_EN_MAX]
+    eT2_max_o = hist[k, H_ET2_MAX]
+    eN_min_o = hist[k, H_EN_MIN]
+    eN_max = max(eN_max_o, eN)
+    eT2_max = max(eT2_max_o, eT2)
+    eN_min = min(eN_min_o, eN)
     hist[k, H_EN_MAX] = eN_max
     hist[k, H_ET2_MAX] = eT2_max
     hist[k, H_EN_MIN] = eN_min
@@ -146,13 +159,24 @@ def facet_law(eN, eM, eL, eV, ell, p, hist, k):
         tM = ET * eM
         tL = ET * eL
     elif eN > 0.0:
-        # effective strain and the elastic trial of the effective stress (C2011)
+        # effective strain and the elastic trial of the effective stress (C2011),
+        # t_old + E0 (e - e_old) = E0 e + q_old
         eps = math.sqrt(eN * eN + alpha * eT2)
-        eps_o = math.sqrt(eN_o * eN_o + alpha * (eM_o * eM_o + eL_o * eL_o))
-        sig_o = math.sqrt(tN_o * tN_o + (tM_o * tM_o + tL_o * tL_o) * p[P_INV_ALPHA])
-        tN, tM, tL, _ = fracture_tractions(
-            eN, eM, eL, eT2, eps, sig_o + E0 * (eps - eps_o), math.sqrt(eps_max2), ell, p
-        )
+        if (
+            eN_max_o * eN_max_o + alpha * eT2_max_o <= p[P_EPS_LB2]
+            and eN_min_o >= -p[P_EPS_C0]
+            and ell < p[P_CHI_LT]
+        ):
+            q_o = 0.0  # the previous step was on the fast path: t_old = E e_old
+        elif eN_o > 0.0:
+            q_o = hist[k, H_Q]  # the previous step was in this regime and wrote it
+        else:  # the previous step was in compression: from its tractions and strains
+            eps_o = math.sqrt(eN_o * eN_o + alpha * (eM_o * eM_o + eL_o * eL_o))
+            sig_o = math.sqrt(tN_o * tN_o + (tM_o * tM_o + tL_o * tL_o) * p[P_INV_ALPHA])
+            q_o = sig_o - E0 * eps_o
+        E0_eps = E0 * eps
+        tN, tM, tL, sig = fracture_tractions(eN, eM, eL, eT2, eps, E0_eps + q_o, eps_max2, ell, p)
+        hist[k, H_Q] = sig - E0_eps
     else:
         # C2011's e_V is one third of the tet's volume change (see compaction)
         tN = compression_normal(eN, eN_o, tN_o, eV * _ONE_THIRD, p)

@@ -90,8 +90,10 @@ P_EPS_LB2 = 28
 P_HS_ALPHA = 29
 #: 1 / alpha [-]
 P_INV_ALPHA = 30
+#: 1 / (2 sigma_t) [1/Pa] (sigma_0 of Eq. 4 without a division)
+P_HALF_INV_SIGMA_T = 31
 #: length of the parameter array
-N_PARAMS = 31
+N_PARAMS = 32
 
 
 @dataclass(frozen=True)
@@ -290,6 +292,7 @@ class MaterialParams:
         p[P_EPS_LB2] = (sigma_lb / E0) ** 2
         p[P_HS_ALPHA] = self.r_s * E0 / self.alpha
         p[P_INV_ALPHA] = 1.0 / self.alpha
+        p[P_HALF_INV_SIGMA_T] = 0.5 / self.sigma_t
         return p
 
     def min_sigma0(self) -> float:

@@ -59,6 +59,7 @@ from .params import (
     P_C_OMEGA,
     P_CHI_LT,
     P_E0,
+    P_HALF_INV_SIGMA_T,
     P_HS_ALPHA,
     P_INV_E0,
     P_K_T,
@@ -73,8 +74,13 @@ _INV_CHI = 1.0 / CHI
 
 @law_jit
 def tensile_softening_modulus(p, ell):
-    """H_t = 2 E0 / (l_t / ell - 1) [Pa], capped at 2 E0 / (1/chi - 1) for ell >= chi l_t."""
-    return 2.0 * p[P_E0] / (max(p[P_L_T] / ell, _INV_CHI) - 1.0)
+    """H_t = 2 E0 / (l_t / ell - 1) [Pa], capped at 2 E0 / (1/chi - 1) for ell >= chi l_t.
+
+    Written 2 E0 ell / (l_t - ell): one division (the divider is the law's bottleneck).
+    """
+    if ell < p[P_CHI_LT]:
+        return 2.0 * p[P_E0] * ell / (p[P_L_T] - ell)
+    return 2.0 * p[P_E0] / (_INV_CHI - 1.0)
 
 
 @law_jit
@@ -88,6 +94,16 @@ def facet_tensile_strength(p, ell):
         return p[P_SIGMA_T], p[P_C_OMEGA]
     f2 = p[P_CHI_LT] / ell
     return p[P_SIGMA_T] * math.sqrt(f2), p[P_C_OMEGA] * f2
+
+
+@law_jit
+def facet_half_inv_strength(p, ell):
+    """1 / (2 st) [1/Pa] and c_omega of :func:`facet_tensile_strength` (no division
+    for ell < chi l_t)."""
+    if ell < p[P_CHI_LT]:
+        return p[P_HALF_INV_SIGMA_T], p[P_C_OMEGA]
+    f2 = p[P_CHI_LT] / ell
+    return p[P_HALF_INV_SIGMA_T] / math.sqrt(f2), p[P_C_OMEGA] * f2
 
 
 @law_jit
@@ -120,11 +136,11 @@ def tensile_boundary(eN, eT2, inv_eps, eps, eps_max, ell, p):
     eN: normal strain (> 0); eT2 = e_M^2 + e_L^2; eps, inv_eps: effective strain
     and its inverse; eps_max: maximum effective strain so far [-]; ell [m].
     """
-    return _boundary(eN, eT2, inv_eps, eps, eps_max, ell, p, math.inf)
+    return _boundary(eN, eT2, inv_eps, eps, eps_max * eps_max, ell, p, math.inf)
 
 
 @law_jit
-def _boundary(eN, eT2, inv_eps, eps, eps_max, ell, p, sig_trial):
+def _boundary(eN, eT2, inv_eps, eps, eps_max2, ell, p, sig_trial):
     """sigma_bt, or +inf when it cannot cap ``sig_trial`` (then omega is not needed).
 
     H_0(omega) lies between H_t and H_s/alpha, so sigma_0 exp(-max(H_t, H_s/alpha) x)
@@ -135,21 +151,31 @@ def _boundary(eN, eT2, inv_eps, eps, eps_max, ell, p, sig_trial):
     lowered by 1e-12 so that round-off cannot put it above sigma_bt.
     """
     alpha = p[P_ALPHA]
-    st, c_omega = facet_tensile_strength(p, ell)
-    sin_w = eN * inv_eps
-    cos2_w = alpha * eT2 * inv_eps * inv_eps
-    sigma0, inv_sigma0 = strength_sigma0(sin_w, cos2_w, st, c_omega)
+    half_inv_st, c_omega = facet_half_inv_strength(p, ell)
+    # 1/sigma_0 of Eq. 4 with sin w = e_N / e, cos^2 w = alpha e_T^2 / e^2 multiplied
+    # out: (e_N + sqrt(e_N^2 + c_omega alpha e_T^2)) / (2 st e); the root does not
+    # wait for e and 1/e (two square roots in parallel instead of in series)
+    inv_sigma0 = (eN + math.sqrt(eN * eN + c_omega * alpha * eT2)) * half_inv_st * inv_eps
+    r = p[P_E0] * inv_sigma0  # 1 / e_0
+    if eps_max2 * r * r <= 1.0:
+        # undamaged (e_max <= e_0): the boundary is sigma_0, needed only if it caps
+        # the trial (no square root of e_max^2, no division unless capped)
+        if sig_trial * inv_sigma0 <= 1.0:
+            return math.inf
+        return 1.0 / inv_sigma0
+    # damaged: only here e_max and the transcendental functions are needed
+    sigma0 = 1.0 / inv_sigma0
+    eps_max = math.sqrt(eps_max2)
     excess = eps_max - sigma0 * p[P_INV_E0]
-    if excess <= 0.0:
-        return sigma0
-    # damaged: only here the transcendental functions are needed
     H_t = tensile_softening_modulus(p, ell)
     x = excess * inv_sigma0
     lower = sigma0 * math.exp(-max(H_t, p[P_HS_ALPHA]) * x) * (1.0 - 1.0e-12)
     if sig_trial <= lower and eps >= p[P_K_T] * (eps_max - lower * p[P_INV_E0]):
         return math.inf
     # omega = atan(e_N / (sqrt(alpha) e_T)) in [0, pi/2]; e_T = 0 gives
-    # atan(inf) = pi/2 exactly (error_model "numpy": no branch, no raise)
+    # atan(inf) = pi/2 exactly (error_model "numpy": no branch, no raise). Not
+    # asin(sin w), which would save the root and the division: near pure tension
+    # its round-off is sqrt(eps) ~ 1e-8 in omega.
     omega_ratio = _TWO_OVER_PI * math.atan(eN / math.sqrt(alpha * eT2))
     H0 = softening_modulus_H0(omega_ratio, H_t, p[P_HS_ALPHA], p[P_N_T])
     sigma_bt = sigma0 * math.exp(-H0 * x)
@@ -159,16 +185,16 @@ def _boundary(eN, eT2, inv_eps, eps, eps_max, ell, p, sig_trial):
 
 
 @law_jit
-def fracture_tractions(eN, eM, eL, eT2, eps, sig_trial, eps_max, ell, p):
+def fracture_tractions(eN, eM, eL, eT2, eps, sig_trial, eps_max2, ell, p):
     """Tension-shear fracture (e_N > 0): tractions t_N, t_M, t_L [Pa] and t [Pa].
 
     eT2 = e_M^2 + e_L^2; eps: effective strain [-] (> 0); sig_trial: the
     elastic trial of the effective stress, t_old + E0 (e - e_old) [Pa];
-    eps_max: maximum effective strain including this step [-].
+    eps_max2: squared maximum effective strain including this step [-].
     t = min(max(sig_trial, 0), sigma_bt) (Eq. 3: incrementally elastic, 0 <= t <= sigma_bt).
     """
     inv_eps = 1.0 / eps
-    sigma_bt = _boundary(eN, eT2, inv_eps, eps, eps_max, ell, p, sig_trial)
+    sigma_bt = _boundary(eN, eT2, inv_eps, eps, eps_max2, ell, p, sig_trial)
     sig = min(max(sig_trial, 0.0), sigma_bt)
     s = sig * inv_eps
     a_s = p[P_ALPHA] * s

@@ -54,6 +54,7 @@ sys.path.insert(0, str(REPO))
 
 from coupler_cli import analytical as an  # noqa: E402
 from coupler_cli.cli import sweep_variants  # noqa: E402
+from ipc.schedule import IMPLICIT_KEYS  # noqa: E402
 from mldpm_case import Case  # noqa: E402
 from mldpm_case import writer as tomlwrite  # noqa: E402
 
@@ -111,7 +112,8 @@ def consolidation_time(data: dict) -> tuple[float, float]:
 
 def _set_scheme(data: dict, scheme: str, extra: dict) -> None:
     cp = data["coupling"]
-    for k in ("scheme", "stabilization", "acceleration", "tol", "max_iterations"):
+    # the entry replaces the case's own scheme and window settings
+    for k in ("scheme", "stabilization", *IMPLICIT_KEYS):
         cp.pop(k, None)
     cp.update(SCHEMES[scheme])
     cp.update(extra)
@@ -249,8 +251,13 @@ def run_one(tmp: Path, a, scheme: str) -> dict:
     if summ.exists():
         s = json.loads(summ.read_text())
         row["status"] = s.get("status")
-        row["coupling"] = s.get("processes", {}).get("flow", {}).get("coupling") or {}
+        procs = s.get("processes", {})
+        row["coupling"] = procs.get("flow", {}).get("coupling") or {}
         row["wall_solvers"] = s.get("wall")
+        row["wait_share"] = s.get("wait_share") or {}
+        row["checkpoints"] = {
+            r: procs.get(r, {}).get("checkpoints") or {} for r in ("mech", "flow")
+        }
         if s.get("error"):
             row["error"] = s["error"]
     if proc.returncode != 0:
@@ -284,6 +291,22 @@ def run_one(tmp: Path, a, scheme: str) -> dict:
 
 def _fmt(x, f="{:.4f}"):
     return "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f.format(x)
+
+
+def print_cost(r: dict) -> None:
+    """Waiting shares and restart-checkpoint cost of a run (summary.json)."""
+    w = r.get("wait_share") or {}
+    if not w:
+        return
+    parts = []
+    for role in ("mech", "flow"):
+        c = (r.get("checkpoints") or {}).get(role) or {}
+        parts.append(
+            f"{role}: wait {100 * w.get(role, float('nan')):.1f} %, checkpoints "
+            f"{c.get('count', 0)} x in {c.get('seconds', 0.0):.3f} s, "
+            f"{c.get('bytes_each', 0) / 1e6:.2f} MB each"
+        )
+    print("   " + "; ".join(parts), flush=True)
 
 
 def print_row(r: dict) -> None:
@@ -399,6 +422,7 @@ def main(argv=None) -> int:
             r = run_one(tmp, a, scheme)
             rows.append(r)
             print_row(r)
+            print_cost(r)
             if a.per_output and r.get("p_min_over_bore"):
                 print(
                     "   per output, p/p_i min..max %: "

@@ -33,6 +33,18 @@ STEP_FACTOR = 20.0
 STEP_FLOOR = 600.0
 
 
+#: [coupling] keys of the window iteration: accepted only with scheme = "implicit"
+IMPLICIT_KEYS = (
+    "acceleration",
+    "tol",
+    "max_iterations",
+    "on_max_iterations",
+    "relaxation",
+    "reuse",
+    "filter_eps",
+)
+
+
 @dataclass(frozen=True)
 class Timeouts:
     """Deadlines of the channel [s]."""
@@ -160,15 +172,7 @@ class Schedule:
                     'is used only with stabilization = "fixed-stress"; remove it or set that',
                 )
         iteration = Iteration()
-        it_keys = (
-            "acceleration",
-            "tol",
-            "max_iterations",
-            "on_max_iterations",
-            "relaxation",
-            "reuse",
-            "filter_eps",
-        )
+        it_keys = IMPLICIT_KEYS
         if scheme == "implicit":
             iteration = Iteration(
                 acceleration=sec.get_str(

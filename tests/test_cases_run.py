@@ -130,7 +130,8 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     Checked: ``errors.json`` of the ``[post]`` hook reports a runaway (failure,
     ``coupler_cli.post.hydrofrac.peak_pressure``) at a bore pressure within
     6.5-10.5 MPa, and some facets are fully damaged (> 0.9) by the end.
-    Measured on this reduced mesh: 8.0, 9.0 and 8.0 MPa for seeds 1, 2, 3
+    Measured on this reduced mesh: 8.0, 9.0 and 8.0 MPa for seeds 1, 2, 3 with
+    Jacobi, 8.0 MPa for seed 1 with the shipped implicit scheme
     (the shipped 20-40 mm mesh: 8.5-9.5 MPa, docs/verification/hydrofrac.md);
     the band is those +- 1.5 MPa, three outputs of 0.5 MPa. It excludes both
     neighbours in b: b = 1 fails at 6.0 MPa on the shipped mesh (earlier on
@@ -149,7 +150,8 @@ def test_hydrofrac_b05_fails_within_band(tmp_path):
     bore = data["flow"]["bc"][0]
     assert bore["set"] == "inner"
     bore.update(value=HF_P_END, rise_time=bore["rise_time"] * f)
-    data["case"]["name"] = "ci_hydrofrac"  # wall 12-23 s here (mesh included)
+    # wall ~70 s here with the case's implicit windows (12-23 s with Jacobi), mesh included
+    data["case"]["name"] = "ci_hydrofrac"
     out, wall = run_case(tmp_path, "hydrofrac", data)
     e = json.loads((out / "errors.json").read_text())
     pk = e["peak"]

@@ -160,7 +160,12 @@ def run_one(
         row["p_err_times"] = [t["pressure_rel_l2"] for t in err["times"]]
         row["settlement"] = [t.get("settlement_sim") for t in err["times"]]
         summ = json.loads((out / "summary.json").read_text())
-        row["coupling"] = summ.get("processes", {}).get("flow", {}).get("coupling") or {}
+        procs = summ.get("processes", {})
+        row["coupling"] = procs.get("flow", {}).get("coupling") or {}
+        row["wait_share"] = summ.get("wait_share") or {}
+        row["checkpoints"] = {
+            r: procs.get(r, {}).get("checkpoints") or {} for r in ("mech", "flow")
+        }
     else:
         row["error"] = (proc.stderr or "")[-400:]
     return row
@@ -222,9 +227,40 @@ def main(argv=None) -> int:
                         flush=True,
                     )
         damping_table(rows)
+        cost_table(rows)
     if a.json:
         Path(a.json).write_text(json.dumps(rows, indent=1))
     return 0
+
+
+def cost_table(rows: list[dict]) -> None:
+    """Wall, passes per window, waiting shares and restart-checkpoint cost of each run."""
+    ok = [r for r in rows if "p_err" in r]
+    if not ok:
+        return
+    print(
+        "cost per run (wait share: time blocked at sync points / loop wall; checkpoints: "
+        "count, seconds in all, MB each, mech | flow):"
+    )
+    for r in ok:
+        c = r.get("coupling", {})
+        w = r.get("wait_share", {})
+        ck = r.get("checkpoints", {})
+
+        def cks(role, ck=ck):
+            x = ck.get(role) or {}
+            return (
+                f"{x.get('count', 0)} x, {x.get('seconds', 0.0):.3f} s, "
+                f"{x.get('bytes_each', 0) / 1e6:.2f} MB"
+            )
+
+        print(
+            f"  {r['scheme']:18s} n_sync {r['n_sync']:5d}: wall {r['wall']:7.1f} s, it/win "
+            f"{c.get('iterations_mean', 1.0):.2f} (max {c.get('iterations_max', 1)}), wait "
+            f"mech {100 * w.get('mech', float('nan')):.1f} % flow "
+            f"{100 * w.get('flow', float('nan')):.1f} %; checkpoints {cks('mech')} | {cks('flow')}",
+            flush=True,
+        )
 
 
 def damping_table(rows: list[dict]) -> None:

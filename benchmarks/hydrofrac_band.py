@@ -24,17 +24,9 @@ import json
 import sys
 from pathlib import Path
 
-import h5py
 import numpy as np
 import tomllib
-
-
-def tet_pressures(run: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(output times [s, mech], (n_out, n_tets) tet pore pressures [Pa]) of flow.h5."""
-    with h5py.File(run / "flow.h5", "r") as h:
-        # nodes: the tets, then one per boundary face (docs/flow-solver.md)
-        n_tets = h["lattice/node_coords"].shape[0] - int(np.max(h["lattice/boundary_face"])) - 1
-        return h["frames/time"][...], h["frames/pressure"][:, :n_tets]
+from cylinder_strong_coupling import _tet_pressure as tet_pressures
 
 
 def bore_pressure(case: dict, t: np.ndarray) -> np.ndarray:

@@ -351,12 +351,12 @@ class MechSolver:
         )
         self._n_frames += 1
 
-    def finalize(self) -> dict:
-        """Close the results; a short summary."""
+    def _summary(self) -> dict:
+        """The end-of-run figures (energies updated first); the distributed solver adds its own."""
         wall = time.monotonic() - self._wall0 if self._wall0 is not None else 0.0
         self.update_elastic_energy()
         st = self.state
-        summary = {
+        return {
             "role": self.role,
             "steps": st.step,
             "t": st.t,
@@ -368,6 +368,10 @@ class MechSolver:
             "added_mass": self.added_mass,
             **{f"energy_{k}": v for k, v in st.energies.as_dict().items()},
         }
+
+    def finalize(self) -> dict:
+        """Close the results; a short summary."""
+        summary = self._summary()
         if self.writer is not None:
             self.writer.close(summary)
             self.writer = None

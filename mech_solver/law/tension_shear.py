@@ -65,7 +65,6 @@ from .params import (
     P_K_T,
     P_L_T,
     P_N_T,
-    P_SIGMA_T,
 )
 
 _TWO_OVER_PI = 2.0 / math.pi
@@ -84,38 +83,17 @@ def tensile_softening_modulus(p, ell):
 
 
 @law_jit
-def facet_tensile_strength(p, ell):
-    """Facet tensile strength st [Pa] and c_omega = 4 alpha (st / sigma_s)^2 [-].
-
-    st = sigma_t for ell < chi l_t; st = sigma_t sqrt(chi l_t / ell) beyond, which
-    with the capped H_t keeps the dissipated energy per unit area at G_t.
-    """
-    if ell < p[P_CHI_LT]:
-        return p[P_SIGMA_T], p[P_C_OMEGA]
-    f2 = p[P_CHI_LT] / ell
-    return p[P_SIGMA_T] * math.sqrt(f2), p[P_C_OMEGA] * f2
-
-
-@law_jit
 def facet_half_inv_strength(p, ell):
-    """1 / (2 st) [1/Pa] and c_omega of :func:`facet_tensile_strength` (no division
-    for ell < chi l_t)."""
+    """1 / (2 st) [1/Pa] and c_omega = 4 alpha (st / sigma_s)^2 [-] of the facet.
+
+    The facet tensile strength st = sigma_t for ell < chi l_t (then no division);
+    st = sigma_t sqrt(chi l_t / ell) beyond, which with the capped H_t keeps the
+    dissipated energy per unit area at G_t.
+    """
     if ell < p[P_CHI_LT]:
         return p[P_HALF_INV_SIGMA_T], p[P_C_OMEGA]
     f2 = p[P_CHI_LT] / ell
     return p[P_HALF_INV_SIGMA_T] / math.sqrt(f2), p[P_C_OMEGA] * f2
-
-
-@law_jit
-def strength_sigma0(sin_w, cos2_w, st, c_omega):
-    """Eq. 4 (C2011 form): effective strength sigma_0(omega) [Pa] and its inverse [1/Pa].
-
-    sin_w = sin(omega), cos2_w = cos^2(omega) [-]; st: tensile strength [Pa];
-    c_omega = 4 alpha (st / sigma_s)^2 [-]. Valid for sin_w in [0, 1]:
-    sigma_0 = st at omega = pi/2 and sigma_s / sqrt(alpha) at omega = 0.
-    """
-    inv_sigma0 = (sin_w + math.sqrt(sin_w * sin_w + c_omega * cos2_w)) * (0.5 / st)
-    return 1.0 / inv_sigma0, inv_sigma0
 
 
 @law_jit

@@ -512,25 +512,13 @@ class DistributedMechSolver(MechSolver):
 
     def finalize(self) -> dict:
         """Close the results on rank 0; the summary (with halo figures) on every rank."""
-        wall = time.monotonic() - self._wall0 if self._wall0 is not None else 0.0
-        self.update_elastic_energy()
-        st = self.state
         waits = self.comm.allgather(self.halo.wait_seconds)
         summary = {
-            "role": self.role,
-            "steps": st.step,
-            "t": st.t,
-            "dt": self.dt,
-            "dt_stable": self.dt_stable,
-            "wall": wall,
-            "frames": self._n_frames,
+            **self._summary(),
             "ranks": self.size,
-            "facet_updates_per_s": st.step * self.mesh.facets.n / max(wall, 1e-9),
             "halo_bytes_per_step": self.comm.allreduce(self.halo.bytes_per_step),
             "halo_wait_max_s": max(waits),
             "output_seconds": getattr(self, "output_seconds", 0.0),
-            "added_mass": self.added_mass,
-            **{f"energy_{k}": v for k, v in st.energies.as_dict().items()},
         }
         if self.writer is not None:
             self.writer.close(summary)
